@@ -1,0 +1,151 @@
+"""Gridded forecast fields as arrays, and their sampling inside JAX kernels.
+
+A :class:`Field` holds ascending axes and a stacked value array whose channels
+are ``[wave_east, wave_north]`` or ``[wave_east, wave_north, wind_east,
+wind_north]`` (SPEC section 3). Sampling is bilinear in space and linear in
+time; a sample outside the grid's extent is clamped to the edge and flagged,
+so that the optimiser can mark the route infeasible without a branch.
+Host-side loading (xarray, NetCDF, conventions) lives in ``field_loading``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+
+
+class Field(NamedTuple):
+    """A forecast on a regular or irregular grid.
+
+    Attributes:
+      x: ``(nx,)`` strictly ascending; nm (plane) or degrees longitude (sphere).
+      y: ``(ny,)`` strictly ascending; nm (plane) or degrees latitude (sphere).
+      hours: ``(nt,)`` strictly ascending, hours from the field's reference
+        time (see ``field_loading.LoadedField``). ``nt == 1`` means steady.
+      values: ``(nt, ny, nx, C)`` with ``C`` = 2 (waves only, m) or 4 (waves
+        then wind, m/s); vectors as (east, north) components, no NaN.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    hours: np.ndarray
+    values: np.ndarray
+
+    @property
+    def has_wind(self) -> bool:
+        return self.values.shape[-1] == 4
+
+    @property
+    def steady(self) -> bool:
+        return self.values.shape[0] == 1
+
+
+class FieldLayout(NamedTuple):
+    """Static facts about a field's grid that choose the sampling code path."""
+
+    uniform_x: bool
+    uniform_y: bool
+    uniform_t: bool
+    steady: bool
+    has_wind: bool
+
+
+def _is_uniform(axis: np.ndarray) -> bool:
+    axis = np.asarray(axis, dtype=np.float64)
+    if axis.size < 3:
+        return True
+    steps = np.diff(axis)
+    return bool(np.allclose(steps, steps[0], rtol=1e-5, atol=0.0))
+
+
+def field_layout(field: Field) -> FieldLayout:
+    """Inspect a field on the host and return its static layout."""
+    return FieldLayout(
+        uniform_x=_is_uniform(field.x),
+        uniform_y=_is_uniform(field.y),
+        uniform_t=_is_uniform(field.hours),
+        steady=field.values.shape[0] == 1,
+        has_wind=field.values.shape[-1] == 4,
+    )
+
+
+def uniform_field(wave, wind=None, extent=None) -> Field:
+    """A steady, spatially uniform field covering ``extent`` (default: everywhere).
+
+    ``extent`` is ``(xmin, xmax, ymin, ymax)``; the default is the whole plane
+    for practical purposes, or the whole sphere when given as degrees.
+    """
+    wave = np.asarray(wave, dtype=np.float64).reshape(2)
+    channels = [wave] if wind is None else [wave, np.asarray(wind, dtype=np.float64).reshape(2)]
+    vec = np.concatenate(channels)
+    if extent is None:
+        extent = (-1.0e7, 1.0e7, -1.0e7, 1.0e7)
+    xmin, xmax, ymin, ymax = extent
+    values = np.broadcast_to(vec, (1, 2, 2, vec.size)).copy()
+    return Field(
+        x=np.array([xmin, xmax], dtype=np.float64),
+        y=np.array([ymin, ymax], dtype=np.float64),
+        hours=np.array([0.0]),
+        values=values,
+    )
+
+
+def _bracket(axis, position, uniform: bool):
+    """Cell index, fraction in the cell (clamped to [0, 1]) and an inside flag."""
+    n = axis.shape[0]
+    if uniform:
+        step = axis[1] - axis[0]
+        index = jnp.floor((position - axis[0]) / step)
+        index = jnp.clip(index, 0, n - 2).astype(jnp.int32)
+    else:
+        index = jnp.clip(jnp.searchsorted(axis, position, side="right") - 1, 0, n - 2)
+    lower = axis[index]
+    fraction = jnp.clip((position - lower) / (axis[index + 1] - lower), 0.0, 1.0)
+    tolerance = 1e-6 * (axis[-1] - axis[0])
+    inside = (position >= axis[0] - tolerance) & (position <= axis[-1] + tolerance)
+    return index, fraction, inside
+
+
+def _bilinear(slab, ix, iy, fx, fy):
+    """Bilinear interpolation of ``slab[(ny, nx, C)]`` at one cell position."""
+    v00 = slab[iy, ix]
+    v01 = slab[iy, ix + 1]
+    v10 = slab[iy + 1, ix]
+    v11 = slab[iy + 1, ix + 1]
+    bottom = v00 + fx * (v01 - v00)
+    top = v10 + fx * (v11 - v10)
+    return bottom + fy * (top - bottom)
+
+
+def sample(field: Field, layout: FieldLayout, position, hours):
+    """Sample the field at one position and time.
+
+    Args:
+      field: the field (arrays may be NumPy or JAX).
+      layout: its static layout (``field_layout``).
+      position: ``(2,)`` coordinates in the field's axes.
+      hours: time in hours on the field's own time axis.
+
+    Returns:
+      ``(values, rate, inside)``: the ``(C,)`` sampled channels, their time
+      derivative ``(C,)`` per hour (zero for a steady field), and whether the
+      sample lies inside the field's extent in space and time.
+    """
+    ix, fx, inside_x = _bracket(field.x, position[0], layout.uniform_x)
+    iy, fy, inside_y = _bracket(field.y, position[1], layout.uniform_y)
+    inside = inside_x & inside_y
+    if layout.steady:
+        values = _bilinear(field.values[0], ix, iy, fx, fy)
+        return values, jnp.zeros_like(values), inside
+    it, ft, inside_t = _bracket(field.hours, hours, layout.uniform_t)
+    before = _bilinear(field.values[it], ix, iy, fx, fy)
+    after = _bilinear(field.values[it + 1], ix, iy, fx, fy)
+    rate = (after - before) / (field.hours[it + 1] - field.hours[it])
+    return before + ft * (after - before), rate, inside & inside_t
+
+
+def extent(field: Field):
+    """``(xmin, xmax, ymin, ymax)`` of the field's grid."""
+    return (float(field.x[0]), float(field.x[-1]), float(field.y[0]), float(field.y[-1]))

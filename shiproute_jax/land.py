@@ -1,0 +1,130 @@
+"""A cheap, conservative land test for use inside the kernel.
+
+Obstacles are rasterised once, on the host, into a signed distance to land
+(nm, positive at sea). A segment is judged clear when every probe along it
+lies further from land than half the probe spacing plus the raster's own
+error, so a segment judged clear never meets land; the converse may fail in
+narrow straits, which only makes the kernel cautious. Final routes are
+always validated exactly with shapely (``obstacles.validate_route``).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+
+PROBES_PER_SEGMENT = 9
+NM_PER_DEGREE = 60.0
+
+
+class LandRaster(NamedTuple):
+    """Signed distance to land on a uniform grid of the route coordinates.
+
+    x, y: ``(nx,)``, ``(ny,)`` ascending uniform axes (route coordinates).
+    distance_nm: ``(ny, nx)`` lower bound of the distance to land in nm at
+      each node, negative on land.
+    error_nm: () the largest amount by which bilinear interpolation of the
+      raster may overstate the true distance (a cell diagonal).
+    metric: ``(2,)`` nm per coordinate unit along x and y (for the sphere, a
+      lower bound over the raster's latitudes), used to size probe spacing.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    distance_nm: np.ndarray
+    error_nm: np.ndarray
+    metric: np.ndarray
+
+
+def empty_land() -> LandRaster:
+    """A raster that is open water everywhere (for problems without obstacles)."""
+    return LandRaster(
+        x=np.array([-1e7, 1e7]),
+        y=np.array([-1e7, 1e7]),
+        distance_nm=np.full((2, 2), 1e9),
+        error_nm=np.array(0.0),
+        metric=np.array([1.0, 1.0]),
+    )
+
+
+def _bilinear(land: LandRaster, points):
+    nx, ny = land.x.shape[0], land.y.shape[0]
+    fx = (points[..., 0] - land.x[0]) / (land.x[1] - land.x[0])
+    fy = (points[..., 1] - land.y[0]) / (land.y[1] - land.y[0])
+    fx = jnp.clip(fx, 0.0, nx - 1.0)
+    fy = jnp.clip(fy, 0.0, ny - 1.0)
+    ix = jnp.clip(jnp.floor(fx).astype(jnp.int32), 0, nx - 2)
+    iy = jnp.clip(jnp.floor(fy).astype(jnp.int32), 0, ny - 2)
+    tx, ty = fx - ix, fy - iy
+    grid = land.distance_nm
+    bottom = grid[iy, ix] + tx * (grid[iy, ix + 1] - grid[iy, ix])
+    top = grid[iy + 1, ix] + tx * (grid[iy + 1, ix + 1] - grid[iy + 1, ix])
+    return bottom + ty * (top - bottom)
+
+
+def segments_clear(a, b, land: LandRaster, geometry):
+    """For segments ``a[..., 2] -> b[..., 2]``: True where provably clear of land."""
+    del geometry  # probes are spaced in coordinates; the metric sizes the gap
+    fractions = jnp.linspace(0.0, 1.0, PROBES_PER_SEGMENT)
+    probes = a[..., None, :] + fractions[:, None] * (b - a)[..., None, :]
+    clearance = jnp.min(_bilinear(land, probes), axis=-1)
+    step = (b - a) * land.metric / (PROBES_PER_SEGMENT - 1)
+    half_gap = 0.5 * jnp.sqrt(jnp.sum(step * step, axis=-1))
+    return clearance > half_gap + land.error_nm
+
+
+def route_clear(points, count, land: LandRaster, geometry):
+    """True when every real segment of the padded route is provably clear."""
+    clear = segments_clear(points[:-1], points[1:], land, geometry)
+    real = jnp.arange(points.shape[0] - 1) < count - 1
+    return jnp.all(clear | ~real)
+
+
+def _metric(geometry_name: str, y: np.ndarray) -> np.ndarray:
+    if geometry_name == "sphere":
+        # The smallest east-west scale over the raster keeps the bound conservative.
+        coslat = float(np.cos(np.radians(np.max(np.abs(y)))))
+        return np.array([NM_PER_DEGREE * coslat, NM_PER_DEGREE])
+    return np.array([1.0, 1.0])
+
+
+def rasterise(polygons, extent, geometry_name: str, cell_nm: float = 0.5, max_cells: int = 4_000_000) -> LandRaster:
+    """Signed distance raster of ``polygons`` (shapely, route coordinates) over ``extent``.
+
+    ``extent`` is ``(xmin, xmax, ymin, ymax)`` in route coordinates. The cell
+    is ``cell_nm`` nm (coarsened if the grid would exceed ``max_cells``).
+    """
+    import shapely
+    from scipy.ndimage import distance_transform_edt
+
+    xmin, xmax, ymin, ymax = extent
+    y_probe = np.array([ymin, ymax])
+    metric = _metric(geometry_name, y_probe)
+    span_nm = np.array([(xmax - xmin) * metric[0], (ymax - ymin) * metric[1]])
+    cell = max(cell_nm, float(np.sqrt(span_nm[0] * span_nm[1] / max_cells)))
+    nx = max(2, int(np.ceil(span_nm[0] / cell)) + 1)
+    ny = max(2, int(np.ceil(span_nm[1] / cell)) + 1)
+    x = np.linspace(xmin, xmax, nx)
+    y = np.linspace(ymin, ymax, ny)
+    gx, gy = np.meshgrid(x, y)
+    union = shapely.union_all(list(polygons))
+    on_land = shapely.contains_xy(union, gx, gy) if not union.is_empty else np.zeros_like(gx, bool)
+    sampling = ((y[1] - y[0]) * metric[1], (x[1] - x[0]) * metric[0])
+    if on_land.any():
+        to_land = distance_transform_edt(~on_land, sampling=sampling)
+        to_sea = distance_transform_edt(on_land, sampling=sampling) if (~on_land).any() else np.full_like(gx, 1e9)
+        distance = np.where(on_land, -to_sea, to_land)
+    else:
+        distance = np.full_like(gx, 1e9)
+    diagonal = float(np.hypot(*sampling))
+    # Node distances are exact to within one diagonal (land may poke between
+    # nodes); interpolation adds at most another diagonal.
+    return LandRaster(
+        x=x,
+        y=y,
+        distance_nm=distance - diagonal,
+        error_nm=np.array(diagonal),
+        metric=metric,
+    )

@@ -1,0 +1,177 @@
+"""Annealing moves for one chain: pure functions of ``(key, chain, ...)``.
+
+Three kinds, each returning the new chain and how many proposals it accepted:
+
+- ``sweep_move``: the paper's waypoint shift, proposed for every interior
+  waypoint of one parity at once (red-black). Each shift is judged on its own
+  with arrival times frozen plus a first-order time correction, accepted
+  independently, and the route is then re-evaluated exactly. Directions are
+  random, or along +-z (the paper's theorem) with probability
+  ``guided_fraction``.
+- ``single_move``: the paper's move verbatim: one random waypoint, exact cost.
+- ``bump_move``: a smooth Gaussian bump of many waypoints, for large-scale
+  changes that single shifts reach only slowly.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from .cost import (
+    CostModel,
+    CostParams,
+    RouteEvaluation,
+    comfort_time_sensitivity,
+    evaluate_route,
+    sample_response,
+)
+from .field import Field
+from .land import LandRaster, route_clear, segments_clear
+
+
+class Chain(NamedTuple):
+    """One annealing chain: a padded route, its exact evaluation and energy."""
+
+    points: jax.Array  # (n, 2)
+    count: jax.Array  # () int
+    evaluation: RouteEvaluation
+    energy: jax.Array  # () exact S, +inf when infeasible
+
+
+class Context(NamedTuple):
+    """What every move needs besides the chain (shared or per-group arrays)."""
+
+    params: CostParams
+    field: Field
+    land: LandRaster
+
+
+def feasible_energy(evaluation: RouteEvaluation, clear):
+    return jnp.where(evaluation.inside & clear, evaluation.S, jnp.inf)
+
+
+def make_chain(points, count, context: Context, model: CostModel, has_land: bool) -> Chain:
+    evaluation = evaluate_route(points, count, context.params, context.field, model)
+    clear = route_clear(points, count, context.land, model.geometry) if has_land else True
+    return Chain(points, count, evaluation, feasible_energy(evaluation, clear))
+
+
+def metropolis(key, delta, temperature):
+    """Accept with probability ``min(1, exp(-delta / temperature))``; never a non-finite delta."""
+    log_u = jnp.log(jax.random.uniform(key, jnp.shape(delta), minval=1e-38, maxval=1.0))
+    return jnp.isfinite(delta) & (log_u * temperature < -delta)
+
+
+def _delta(new_energy, old_energy):
+    # An infeasible chain accepts any feasible proposal.
+    return jnp.where(jnp.isfinite(old_energy), new_energy - old_energy, jnp.where(jnp.isfinite(new_energy), -jnp.inf, jnp.inf))
+
+
+def _interior(count, capacity):
+    index = jnp.arange(capacity)
+    return (index > 0) & (index < count - 1)
+
+
+def _directions(key, evaluation, capacity, guided_fraction):
+    """Random directions, or +-z at each waypoint with probability ``guided_fraction``."""
+    key_phi, key_guided, key_sign = jax.random.split(key, 3)
+    random_phi = jax.random.uniform(key_phi, (capacity,), maxval=2 * jnp.pi)
+    z = jnp.concatenate([evaluation.z, evaluation.z[-1:]], axis=0)
+    sign = jnp.where(jax.random.bernoulli(key_sign, 0.5, (capacity,)), 0.0, jnp.pi)
+    guided_phi = jnp.arctan2(z[:, 1], z[:, 0]) + sign
+    guided = jax.random.bernoulli(key_guided, guided_fraction, (capacity,))
+    return jnp.where(guided, guided_phi, random_phi)
+
+
+def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction, context: Context, model: CostModel, has_land: bool):
+    """Red-black waypoint shifts for all interior waypoints ``k % 2 == parity``."""
+    points, ev = chain.points, chain.evaluation
+    capacity = points.shape[0]
+    params = context.params
+    key_dir, key_len, key_acc = jax.random.split(key, 3)
+    phi = _directions(key_dir, ev, capacity, guided_fraction)
+    distance = step_nm * jax.random.normal(key_len, (capacity,))
+    proposal = model.geometry.displace(points, distance, phi)
+
+    index = jnp.arange(capacity)
+    movable = _interior(chain.count, capacity) & (index % 2 == parity)
+    before = points[jnp.maximum(index - 1, 0)]
+    after = points[jnp.minimum(index + 1, capacity - 1)]
+    # Segment k-1 keeps its sample z_{k-1}; segment k is sampled anew at the
+    # moved waypoint, at its (shifted) arrival time.
+    d_in, t_in = model.geometry.segment(before, proposal)
+    d_out, t_out = model.geometry.segment(proposal, after)
+    old_d_in = jnp.concatenate([ev.lengths[:1] * 0, ev.lengths])
+    old_d_out = jnp.concatenate([ev.lengths, ev.lengths[-1:] * 0])
+    z_in = jnp.concatenate([ev.z[:1], ev.z], axis=0)
+    hours_in = model.speed_model.segment_hours(d_in, params, None)
+    hours_out = model.speed_model.segment_hours(d_out, params, None)
+    old_hours_in = model.speed_model.segment_hours(old_d_in, params, None)
+    old_hours_out = model.speed_model.segment_hours(old_d_out, params, None)
+    arrival = ev.arrival_hours + hours_in - old_hours_in
+    z_out, _, inside = sample_response(context.field, model, params, proposal, arrival)
+    comfort = model.comfort_fn()
+    alpha = params.alpha
+    new_cost = alpha * (hours_in + hours_out) + (1 - alpha) * (comfort(z_in, t_in, d_in) + comfort(z_out, t_out, d_out))
+    leg = ev.leg_cost
+    old_cost = jnp.concatenate([leg[:1] * 0, leg]) + jnp.concatenate([leg, leg[-1:] * 0])
+    if model.layout.steady:
+        time_correction = 0.0
+    else:
+        sensitivity = jnp.where(jnp.arange(capacity - 1) < chain.count - 1, comfort_time_sensitivity(ev, model), 0.0)
+        later = jnp.cumsum(sensitivity[::-1])[::-1]  # later[k] = sum_{j >= k}
+        later_than = jnp.concatenate([later[1:], jnp.zeros((2,), later.dtype)])  # sum_{j > k}
+        shift = hours_in + hours_out - old_hours_in - old_hours_out
+        time_correction = (1 - alpha) * shift * later_than
+    delta = new_cost - old_cost + time_correction
+    ok = inside
+    if has_land:
+        ok = ok & segments_clear(before, proposal, context.land, model.geometry)
+        ok = ok & segments_clear(proposal, after, context.land, model.geometry)
+    delta = jnp.where(ok, delta, jnp.inf)
+    accept = movable & metropolis(key_acc, delta, temperature)
+    new_points = jnp.where(accept[:, None], proposal, points)
+    new_chain = make_chain(new_points, chain.count, context, model, has_land)
+    return new_chain, jnp.sum(accept), jnp.sum(movable)
+
+
+def single_move(key, chain: Chain, temperature, step_nm, guided_fraction, context: Context, model: CostModel, has_land: bool):
+    """The paper's move: one random interior waypoint, shifted, exact Metropolis test."""
+    capacity = chain.points.shape[0]
+    key_k, key_dir, key_len, key_acc = jax.random.split(key, 4)
+    k = jax.random.randint(key_k, (), 1, jnp.maximum(chain.count - 1, 2))
+    phi = _directions(key_dir, chain.evaluation, capacity, guided_fraction)[k]
+    distance = step_nm * jax.random.normal(key_len, ())
+    moved = model.geometry.displace(chain.points[k], distance, phi)
+    proposal_points = chain.points.at[k].set(moved)
+    proposal = make_chain(proposal_points, chain.count, context, model, has_land)
+    movable = chain.count > 2
+    accept = movable & metropolis(key_acc, _delta(proposal.energy, chain.energy), temperature)
+    new_chain = jax.tree_util.tree_map(lambda new, old: jnp.where(accept, new, old), proposal, chain)
+    return new_chain, accept.astype(jnp.int32), movable.astype(jnp.int32)
+
+
+def bump_move(key, chain: Chain, temperature, bump_nm, probability, context: Context, model: CostModel, has_land: bool):
+    """Shift a Gaussian-shaped run of waypoints together (width 1 .. count/2 waypoints).
+
+    The move is tried with ``probability`` (the optimiser's ``bump_fraction``).
+    """
+    capacity = chain.points.shape[0]
+    key_c, key_w, key_a, key_phi, key_acc, key_try = jax.random.split(key, 6)
+    interior_count = jnp.maximum(chain.count - 2, 1).astype(jnp.float32)
+    centre = 1.0 + jax.random.uniform(key_c) * interior_count
+    width = jnp.exp(jax.random.uniform(key_w) * jnp.log(jnp.maximum(interior_count / 2, 1.0)))
+    amplitude = bump_nm * jax.random.normal(key_a)
+    phi = jax.random.uniform(key_phi, maxval=2 * jnp.pi)
+    index = jnp.arange(capacity)
+    profile = jnp.exp(-0.5 * ((index - centre) / width) ** 2) * _interior(chain.count, capacity)
+    proposal_points = model.geometry.displace(chain.points, amplitude * profile, jnp.full((capacity,), phi))
+    proposal_points = jnp.where(_interior(chain.count, capacity)[:, None], proposal_points, chain.points)
+    proposal = make_chain(proposal_points, chain.count, context, model, has_land)
+    movable = (chain.count > 2) & jax.random.bernoulli(key_try, probability)
+    accept = movable & metropolis(key_acc, _delta(proposal.energy, chain.energy), temperature)
+    new_chain = jax.tree_util.tree_map(lambda new, old: jnp.where(accept, new, old), proposal, chain)
+    return new_chain, accept.astype(jnp.int32), movable.astype(jnp.int32)

@@ -1,0 +1,151 @@
+"""Obstacles (SPEC section 5): polygons, clearance, snapping, exact validation.
+
+Polygons live in the scenario's coordinates. They are grown by the clearance
+once, rasterised once for the kernel (``land.rasterise``), and used exactly,
+with shapely, to validate every route the solver reports.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from shapely import affinity
+from shapely.geometry import LineString, Point, Polygon, MultiPolygon
+
+from .errors import ShiprouteError
+from .land import rasterise
+
+SNAP_PUSH_NM = 0.05
+
+
+def _as_polygons(obstacles, origin: str) -> list:
+    if isinstance(obstacles, (str, bytes)) or hasattr(obstacles, "__fspath__"):
+        from .coastline import polygons_from_geojson
+
+        return polygons_from_geojson(obstacles)
+    polygons = []
+    for item in obstacles:
+        if isinstance(item, Polygon):
+            polygons.append(item)
+        elif isinstance(item, MultiPolygon):
+            polygons.extend(item.geoms)
+        else:
+            try:
+                polygons.append(Polygon(np.asarray(item, dtype=float)))
+            except Exception as error:  # noqa: BLE001 - any malformed ring is the user's input
+                raise ShiprouteError(f"{origin}: an obstacle is neither a polygon nor a ring of points ({error})") from None
+    return [p for p in polygons if not p.is_empty]
+
+
+def obstacles_from_spec(spec, origin: str) -> list:
+    """Polygons named by a scenario's ``[obstacles]`` table (file or builtin)."""
+    from .coastline import load_builtin, polygons_from_geojson
+
+    if getattr(spec, "builtin", None):
+        return load_builtin(spec.builtin)
+    return polygons_from_geojson(spec.file)
+
+
+def _local_frame(geometry: str, latitude: float):
+    """Scale factors (x, y) from coordinates to nm, near ``latitude``."""
+    if geometry == "sphere":
+        return 60.0 * np.cos(np.radians(latitude)), 60.0
+    return 1.0, 1.0
+
+
+def grow(polygons, clearance_nm: float, geometry: str) -> list:
+    """Polygons grown by ``clearance_nm`` (in a local metric frame on the sphere)."""
+    if clearance_nm <= 0:
+        return [p.buffer(0) if not p.is_valid else p for p in polygons]
+    grown = []
+    for polygon in polygons:
+        sx, sy = _local_frame(geometry, polygon.centroid.y)
+        metric = affinity.scale(polygon, sx, sy, origin=(0, 0))
+        # A little extra growth covers the frame's variation over the polygon.
+        grown.append(affinity.scale(metric.buffer(clearance_nm * 1.02, 16), 1 / sx, 1 / sy, origin=(0, 0)))
+    return grown
+
+
+def distance_to_water_nm(point, union, geometry: str) -> tuple[float, np.ndarray]:
+    """Distance (nm) from ``point`` on land to the nearest open water, and that water point."""
+    sx, sy = _local_frame(geometry, point[1])
+    metric_union = affinity.scale(union, sx, sy, origin=(0, 0))
+    p = Point(point[0] * sx, point[1] * sy)
+    nearest = shapely.ops.nearest_points(metric_union.boundary, p)[0]
+    direction = np.array([nearest.x - p.x, nearest.y - p.y])
+    distance = float(np.hypot(*direction))
+    unit = direction / distance if distance > 0 else np.array([1.0, 0.0])
+    target = np.array([nearest.x, nearest.y]) + unit * SNAP_PUSH_NM
+    water = np.array([target[0] / sx, target[1] / sy])
+    return distance, water
+
+
+def attach_obstacles(problem, obstacles, clearance: float = 0.0, snap: bool = False, origin: str | None = None):
+    """Return ``problem`` with grown obstacles, its land raster, and snapped endpoints."""
+    import shapely.ops  # noqa: F401 - nearest_points
+
+    origin = origin or problem.source
+    polygons = grow(_as_polygons(obstacles, origin), clearance, problem.geometry)
+    if not polygons:
+        return problem
+    union = shapely.union_all(polygons)
+    start, end, snapped = problem.start.copy(), problem.end.copy(), []
+    for name, point in (("start", start), ("end", end)):
+        if not union.contains(Point(point)) and not union.boundary.contains(Point(point)):
+            continue
+        distance, water = distance_to_water_nm(point, union, problem.geometry)
+        if not snap:
+            raise ShiprouteError(
+                f"{origin}: {name} {tuple(float(v) for v in point)} lies inside an obstacle; the nearest open water is "
+                f"{distance:.3f} nm away (set snap = true under [obstacles] or pass --snap to move it there)"
+            )
+        point[:] = water
+        snapped.append({"point": name, "moved_nm": distance + SNAP_PUSH_NM, "to": water.tolist()})
+    problem = problem.replace(start=start, end=end, obstacles=tuple(polygons), clearance=float(clearance), snapped=tuple(snapped))
+    return problem.replace(land=land_raster(problem))
+
+
+def raster_extent(problem) -> tuple:
+    """The region the kernel may visit: the field's extent clipped around the voyage."""
+    field = problem.field
+    lo = np.minimum(problem.start, problem.end)
+    hi = np.maximum(problem.start, problem.end)
+    span = float(np.max(hi - lo))
+    pad = max(0.6 * span, 1e-3)
+    xmin = max(float(field.x[0]), lo[0] - pad)
+    xmax = min(float(field.x[-1]), hi[0] + pad)
+    ymin = max(float(field.y[0]), lo[1] - pad)
+    ymax = min(float(field.y[-1]), hi[1] + pad)
+    if problem.geometry == "sphere":
+        ymin, ymax = max(ymin, -89.0), min(ymax, 89.0)
+    return xmin, xmax, ymin, ymax
+
+
+def land_raster(problem):
+    """The kernel's signed-distance land raster for ``problem`` (computed once)."""
+    if getattr(problem, "land", None) is not None:
+        return problem.land
+    span_nm = problem.straight_length_nm
+    cell = float(np.clip(span_nm / 600.0, 0.05, 1.0))
+    return rasterise(problem.obstacles, raster_extent(problem), problem.geometry, cell_nm=cell)
+
+
+def segment_crossings(problem, route) -> list[int]:
+    """Indices of segments whose straight line meets the interior of an obstacle."""
+    if not problem.obstacles:
+        return []
+    union = shapely.union_all(list(problem.obstacles))
+    shapely.prepare(union)
+    route = np.asarray(route, dtype=float)
+    bad = []
+    for k in range(route.shape[0] - 1):
+        a, b = route[k], route[k + 1]
+        geometry = Point(a) if np.allclose(a, b) else LineString([a, b])
+        if shapely.relate_pattern(geometry, union, "T********"):
+            bad.append(k)
+    return bad
+
+
+def route_clear_exact(problem, route) -> bool:
+    """True when no segment of ``route`` meets the interior of any (grown) obstacle."""
+    return not segment_crossings(problem, route)

@@ -1,0 +1,89 @@
+"""Gradient polish of annealed routes with optax L-BFGS.
+
+Raw waypoint coordinates are ill-conditioned: sliding a waypoint along the
+route changes almost nothing. The polish therefore moves each interior
+waypoint only along its local normal (the perpendicular to the chord of its
+two neighbours), starting from the annealed route, and minimises the exact
+cost ``S``. A land penalty from the signed-distance raster keeps the polish
+off the coast; the result is kept only if it is feasible and better.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import optax
+
+from .cost import CostModel, evaluate_route
+from .land import segments_clear, _bilinear
+from .moves import Context, make_chain
+
+
+def normal_angles(points, count, geometry):
+    """Angle (from east) of the local normal at each waypoint of a padded route."""
+    capacity = points.shape[0]
+    index = jnp.arange(capacity)
+    before = points[jnp.maximum(index - 1, 0)]
+    after = points[jnp.minimum(index + 1, capacity - 1)]
+    _, tangent = geometry.segment(before, after)
+    return jnp.arctan2(tangent[:, 0], -tangent[:, 1])
+
+
+def _land_penalty(points, context: Context, scale):
+    clearance = _bilinear(context.land, points) - 2.0 * context.land.error_nm
+    return scale * jnp.sum(jnp.square(jnp.minimum(clearance, 0.0)))
+
+
+def polish_route(points, count, context: Context, model: CostModel, has_land: bool, steps: int):
+    """Minimise ``S`` over normal offsets of the interior waypoints of one route.
+
+    Returns ``(points, chain)``: the polished route and its exact evaluation,
+    or the original route if the polish did not improve a feasible cost.
+    """
+    capacity = points.shape[0]
+    index = jnp.arange(capacity)
+    interior = (index > 0) & (index < count - 1)
+    phi = normal_angles(points, count, model.geometry)
+    start = make_chain(points, count, context, model, has_land)
+    scale = jnp.abs(start.evaluation.S) + 1.0
+
+    def route_of(offsets):
+        moved = model.geometry.displace(points, offsets * interior, phi)
+        return jnp.where(interior[:, None], moved, points)
+
+    def objective(offsets):
+        candidate = route_of(offsets)
+        value = evaluate_route(candidate, count, context.params, context.field, model).S
+        if has_land:
+            value = value + _land_penalty(candidate, context, scale)
+        return value
+
+    optimiser = optax.lbfgs()
+    value_and_grad = optax.value_and_grad_from_state(objective)
+
+    def step(carry, _):
+        offsets, opt_state = carry
+        value, grad = value_and_grad(offsets, state=opt_state)
+        grad = jnp.where(jnp.isfinite(grad), grad, 0.0)
+        updates, opt_state = optimiser.update(grad, opt_state, offsets, value=value, grad=grad, value_fn=objective)
+        return (optax.apply_updates(offsets, updates), opt_state), value
+
+    offsets = jnp.zeros((capacity,), points.dtype)
+    (offsets, _), _ = jax.lax.scan(step, (offsets, optimiser.init(offsets)), None, length=steps)
+    offsets = jnp.where(jnp.isfinite(offsets), offsets, 0.0)
+    polished = make_chain(route_of(offsets), count, context, model, has_land)
+    improved = polished.energy < start.energy
+    chain = jax.tree_util.tree_map(lambda new, old: jnp.where(improved, new, old), polished, start)
+    return chain.points, chain
+
+
+@functools.partial(jax.jit, static_argnames=("model", "has_land", "steps"))
+def polish_routes(points, count, context: Context, model: CostModel, has_land: bool, steps: int):
+    """``polish_route`` for a batch: ``points[(P, n, 2)]``, ``context.params`` leading ``(P,)``."""
+    batch_context = Context(params=0, field=None, land=None)
+    polish = jax.vmap(
+        lambda p, c, ctx: polish_route(p, c, ctx, model, has_land, steps), in_axes=(0, 0, batch_context)
+    )
+    return polish(points, count, context)

@@ -1,0 +1,254 @@
+"""A routing problem as host-side arrays, built from a scenario or from Python objects.
+
+Data flows one way: scenario file (or Python objects) -> :class:`Problem`
+(fields gridded, obstacles preprocessed once with shapely) -> pure JAX
+kernels -> ``Result``. Nothing here runs inside ``jit``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import warnings
+from dataclasses import dataclass, field as dataclass_field
+
+import numpy as np
+
+from .cost import COMFORT_MODELS
+from .errors import ShiprouteError
+from .field import Field, uniform_field
+from .geometry import make_geometry
+
+
+@dataclass(frozen=True)
+class OptimiserConfig:
+    """Optimiser settings (scenario table ``[optimiser]``); all have defaults.
+
+    temperatures, replicas: ladder levels and independent chains per level
+      for each initial route (and alpha, departure...).
+    rounds, steps_per_round: outer host rounds (ladder adaptation, progress)
+      and compiled steps per round.
+    move: "sweep" (red-black shifts of all waypoints, fast) or "single" (the
+      paper's one-waypoint move with an exact cost).
+    guided_fraction: share of shifts along +-z (the paper's theorem).
+    bump_fraction: probability that a step also tries a smooth bump move.
+    cooling: factor applied to the whole ladder after each round (1 = plain
+      parallel tempering; < 1 anneals it, as the paper cools).
+    t_hot, t_cold: hottest and coldest temperature, relative to the initial
+      route's cost scale.
+    """
+
+    seed: int = 0
+    temperatures: int = 8
+    replicas: int = 2
+    rounds: int = 24
+    steps_per_round: int = 40
+    polish: bool = True
+    polish_steps: int = 60
+    move: str = "sweep"
+    guided_fraction: float = 0.3
+    bump_fraction: float = 1.0
+    cooling: float = 0.85
+    t_hot: float = 3e-2
+    t_cold: float = 1e-5
+    adapt_ladder: bool = True
+    adapt_waypoints: bool = True
+    devices: int = 1
+
+    def replace(self, **changes) -> "OptimiserConfig":
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Everything the solver needs, as arrays and small host objects.
+
+    Coordinates follow SPEC section 1 (plane: nm; sphere: lon/lat degrees).
+    ``obstacles`` are shapely polygons already grown by the clearance.
+    ``families`` are named initial polylines (at least the straight route).
+    """
+
+    geometry: str
+    start: np.ndarray
+    end: np.ndarray
+    speed: float
+    alpha: float
+    comfort_model: str
+    Zw: np.ndarray
+    Zv: np.ndarray
+    field: Field
+    departure_offset_hours: float = 0.0
+    departure: np.datetime64 | None = None
+    obstacles: tuple = ()
+    clearance: float = 0.0
+    spacing: float = 5.0
+    capacity: int = 256
+    optimiser: OptimiserConfig = OptimiserConfig()
+    source: str = "<python>"
+    snapped: tuple = ()
+    member_values: np.ndarray | None = None
+    families: tuple = dataclass_field(default=())
+    land: object = None
+
+    @property
+    def geometry_object(self):
+        return make_geometry(self.geometry)
+
+    def replace(self, **changes) -> "Problem":
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def straight_length_nm(self) -> float:
+        return float(self.geometry_object.distance_np(self.start, self.end))
+
+
+def create_problem(
+    start,
+    end,
+    *,
+    field=None,
+    wave=None,
+    wind=None,
+    geometry: str = "plane",
+    speed: float = 10.0,
+    alpha: float = 0.5,
+    comfort_model: str = "beam",
+    Zw=None,
+    Zv=None,
+    departure=None,
+    obstacles=None,
+    clearance: float = 0.0,
+    snap: bool = False,
+    spacing: float | None = None,
+    capacity: int = 256,
+    optimiser: OptimiserConfig | dict | None = None,
+) -> Problem:
+    """Build a :class:`Problem` from Python objects (the notebook API).
+
+    ``field`` may be an ``xarray.Dataset``, a NetCDF path or a
+    :class:`~shiproute_jax.field.Field`; or give a uniform ``wave`` (and
+    ``wind``) vector. ``obstacles`` is a list of shapely polygons or a
+    GeoJSON path.
+    """
+    from .field_loading import load_field
+
+    _check_number("alpha", alpha, 0.0, 1.0)
+    if not np.isfinite(speed) or speed <= 0:
+        raise ShiprouteError(f"speed must be a positive number of knots, got {speed!r}")
+    if comfort_model not in COMFORT_MODELS:
+        raise ShiprouteError(f"comfort model {comfort_model!r} is not one of {', '.join(COMFORT_MODELS)}")
+    offset, member_values = 0.0, None
+    if field is None:
+        if wave is None:
+            raise ShiprouteError("give a field or a uniform wave vector")
+        grid = uniform_field(wave, wind)
+    elif isinstance(field, Field):
+        grid = field
+    else:
+        loaded = load_field(field, geometry, departure=_datetime(departure), origin=str(getattr(field, "name", "field")))
+        grid, offset, member_values = loaded.field, loaded.departure_offset_hours, loaded.member_values
+    start = np.asarray(start, dtype=np.float64)
+    end = np.asarray(end, dtype=np.float64)
+    geometry_object = make_geometry(geometry)
+    if spacing is None:
+        spacing = float(geometry_object.distance_np(start, end)) / 20.0
+    if isinstance(optimiser, dict):
+        optimiser = OptimiserConfig(**optimiser)
+    problem = Problem(
+        geometry=geometry,
+        start=start,
+        end=end,
+        speed=float(speed),
+        alpha=float(alpha),
+        comfort_model=comfort_model,
+        Zw=np.eye(2) if Zw is None else np.asarray(Zw, dtype=np.float64),
+        Zv=np.zeros((2, 2)) if Zv is None else np.asarray(Zv, dtype=np.float64),
+        field=grid,
+        departure_offset_hours=float(offset),
+        departure=_datetime(departure),
+        spacing=float(spacing),
+        capacity=int(capacity),
+        optimiser=optimiser or OptimiserConfig(),
+        member_values=member_values,
+    )
+    if obstacles is not None:
+        from .obstacles import attach_obstacles
+
+        problem = attach_obstacles(problem, obstacles, clearance=clearance, snap=snap)
+    return problem
+
+
+def _datetime(value):
+    if value is None or isinstance(value, np.datetime64):
+        return value
+    return np.datetime64(str(value).replace("Z", ""), "s")
+
+
+def _check_number(name, value, low, high):
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not (low <= value <= high):
+        raise ShiprouteError(f"{name} = {value!r} is outside [{low}, {high}]")
+
+
+def problem_from_scenario(scenario) -> Problem:
+    """Build a :class:`Problem` from a parsed ``scenario.Scenario``."""
+    from .field_loading import field_from_spec
+
+    loaded = field_from_spec(scenario.field, scenario.geometry, scenario.departure, scenario.start, scenario.end, scenario.source)
+    known = {f.name for f in dataclasses.fields(OptimiserConfig)}
+    optimiser = OptimiserConfig(**{k: v for k, v in scenario.optimiser.items() if k in known})
+    problem = Problem(
+        geometry=scenario.geometry,
+        start=np.asarray(scenario.start, dtype=np.float64),
+        end=np.asarray(scenario.end, dtype=np.float64),
+        speed=float(scenario.speed),
+        alpha=float(scenario.alpha),
+        comfort_model=scenario.comfort_model,
+        Zw=np.asarray(scenario.Zw, dtype=np.float64),
+        Zv=np.asarray(scenario.Zv, dtype=np.float64),
+        field=loaded.field,
+        departure_offset_hours=float(loaded.departure_offset_hours),
+        departure=scenario.departure,
+        spacing=float(scenario.spacing),
+        capacity=int(scenario.capacity),
+        optimiser=optimiser,
+        source=scenario.source,
+        member_values=loaded.member_values,
+    )
+    if scenario.obstacles is not None:
+        from .obstacles import attach_obstacles, obstacles_from_spec
+
+        polygons = obstacles_from_spec(scenario.obstacles, scenario.source)
+        problem = attach_obstacles(
+            problem, polygons, clearance=scenario.obstacles.clearance, snap=scenario.obstacles.snap, origin=scenario.source
+        )
+    return problem
+
+
+def load_problem(path) -> Problem:
+    """Parse the scenario TOML at ``path`` and build its :class:`Problem`."""
+    from .scenario import load_scenario
+
+    return problem_from_scenario(load_scenario(pathlib.Path(path)))
+
+
+def linear_ill_posed(problem: Problem) -> bool:
+    """True when, for the linear model, some leg can have negative cost (SPEC 4)."""
+    if problem.comfort_model != "linear" or problem.alpha >= 1.0:
+        return False
+    values = problem.field.values
+    z = values[..., 0:2] @ problem.Zw
+    if values.shape[-1] == 4:
+        z = z + values[..., 2:4] @ problem.Zv
+    z_max = float(np.max(np.hypot(z[..., 0], z[..., 1])))
+    return (1.0 - problem.alpha) * z_max > problem.alpha / problem.speed
+
+
+def warn_if_ill_posed(problem: Problem) -> list[str]:
+    if not linear_ill_posed(problem):
+        return []
+    message = (
+        "linear comfort model: (1-alpha)|z| exceeds alpha/u somewhere, so a leg can cost less than nothing; "
+        "in a field with curl the cost may be unbounded below (loops). The result is the best route found, not a proven optimum."
+    )
+    warnings.warn(message, stacklevel=2)
+    return [message]

@@ -1,0 +1,107 @@
+"""Fixed-capacity padded routes and the paper's adaptive waypoint rule.
+
+A route is ``points[(capacity, 2)]`` plus ``count`` real waypoints; slots at
+and beyond ``count`` repeat the end point, so padded segments have zero length
+and cost nothing without a branch (SPEC section 2: start and end never move).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+def pad_route(points: np.ndarray, capacity: int) -> tuple[np.ndarray, int]:
+    """Pad ``points[(n, 2)]`` to ``capacity`` by repeating the last point."""
+    points = np.asarray(points, dtype=np.float64)
+    count = points.shape[0]
+    if count > capacity:
+        raise ValueError(f"route of {count} waypoints exceeds capacity {capacity}")
+    padded = np.empty((capacity, 2))
+    padded[:count] = points
+    padded[count:] = points[-1]
+    return padded, count
+
+
+def densify(polyline, spacing: float, geometry, max_points: int | None = None) -> np.ndarray:
+    """Insert waypoints along each leg of ``polyline`` so legs are at most ``spacing`` nm.
+
+    Points are placed linearly in the coordinates (straight segments, as the
+    obstacle test of SPEC section 5 reads them).
+    """
+    polyline = np.asarray(polyline, dtype=np.float64)
+    pieces = []
+    for a, b in zip(polyline[:-1], polyline[1:]):
+        length = float(geometry.distance_np(a, b))
+        n = max(1, int(np.ceil(length / spacing - 1e-9)))
+        fractions = np.arange(n)[:, None] / n
+        pieces.append(a + fractions * (b - a))
+    pieces.append(polyline[-1:])
+    points = np.concatenate(pieces)
+    if max_points is not None and points.shape[0] > max_points:
+        raise ValueError(f"{points.shape[0]} waypoints needed at spacing {spacing} nm; capacity is {max_points}")
+    return points
+
+
+def straight_route(start, end, spacing: float, geometry) -> np.ndarray:
+    """The straight initial route from ``start`` to ``end`` at spacing ``L_d``."""
+    return densify(np.array([start, end], dtype=np.float64), spacing, geometry)
+
+
+def _compact(points, keep):
+    """Move kept points to the front, pad with the last kept one."""
+    capacity = points.shape[0]
+    target = jnp.where(keep, jnp.cumsum(keep) - 1, capacity)
+    compacted = jnp.zeros_like(points).at[target].set(points, mode="drop")
+    count = jnp.sum(keep)
+    last = compacted[count - 1]
+    return jnp.where((jnp.arange(capacity) < count)[:, None], compacted, last), count
+
+
+def merge_close(points, count, spacing, geometry):
+    """Drop interior waypoints closer than ``spacing / 2`` to the previous kept one."""
+    capacity = points.shape[0]
+    index = jnp.arange(capacity)
+
+    def step(last_kept, i):
+        close = geometry.distance(points[last_kept], points[i]) < spacing / 2
+        keep = (i < count - 1) & ~close
+        return jnp.where(keep, i, last_kept), keep
+
+    _, keep_interior = jax.lax.scan(step, jnp.int32(0), index[1:])
+    keep = jnp.concatenate([jnp.array([True]), keep_interior]) | (index == count - 1)
+    # The last kept interior point may sit too close to the fixed end point.
+    interior = keep & (index > 0) & (index < count - 1)
+    last_interior = jnp.max(jnp.where(interior, index, -1))
+    too_close = geometry.distance(points[jnp.maximum(last_interior, 0)], points[count - 1]) < spacing / 2
+    keep = keep & ~((index == last_interior) & too_close)
+    return _compact(points, keep)
+
+
+def split_long(points, count, spacing, geometry):
+    """Split every segment longer than ``2 spacing`` into ``ceil(d / spacing)`` equal pieces.
+
+    If the result would not fit the capacity, the route is returned unchanged.
+    """
+    capacity = points.shape[0]
+    lengths, _ = geometry.segments(points)
+    real = jnp.arange(capacity - 1) < count - 1
+    pieces = jnp.where(real & (lengths > 2 * spacing), jnp.ceil(lengths / spacing), 1.0).astype(jnp.int32)
+    pieces = jnp.where(real, pieces, 0)
+    new_count = 1 + jnp.sum(pieces)
+    ends = jnp.cumsum(pieces)
+    slots = jnp.arange(capacity)
+    segment = jnp.clip(jnp.searchsorted(ends, slots, side="right"), 0, capacity - 2)
+    fraction = (slots - (ends[segment] - pieces[segment])) / jnp.maximum(pieces[segment], 1)
+    split = points[segment] + fraction[:, None] * (points[segment + 1] - points[segment])
+    end_point = points[count - 1]
+    split = jnp.where((slots < new_count - 1)[:, None], split, end_point)
+    fits = new_count <= capacity
+    return jnp.where(fits, split, points), jnp.where(fits, new_count, count)
+
+
+def adapt_waypoints(points, count, spacing, geometry):
+    """The paper's rule: merge below ``L_d / 2``, then split above ``2 L_d``."""
+    points, count = merge_close(points, count, spacing, geometry)
+    return split_long(points, count, spacing, geometry)

@@ -1,0 +1,448 @@
+"""Solve and evaluate: the host-side edge around the compiled kernels.
+
+``solve`` turns a :class:`~shiproute_jax.problem.Problem` into a batch of
+*problems* (initial routes x cost parameters), runs parallel tempering on all
+of them at once, polishes the best route of each, evaluates it exactly (in
+float64) and validates it against the obstacles with shapely.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field as dataclass_field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .cost import CostModel, CostParams, evaluate_route
+from .errors import InfeasibleProblemError
+from .field import Field, field_layout
+from .land import empty_land
+from .moves import Context
+from .polish import polish_routes
+from .problem import Problem, warn_if_ill_posed
+from .route import densify, pad_route, straight_route
+from .tempering import (
+    Schedule,
+    TemperingConfig,
+    adapt_ladder,
+    global_barrier,
+    build_chains,
+    init_state,
+    replace_chains,
+    tempering_round,
+)
+
+TARGET_ACCEPTANCE = 0.3
+TARGET_BUMP_ACCEPTANCE = 0.2
+
+
+@dataclass
+class Diagnostics:
+    """What the tempering did, round by round (arrays are NumPy).
+
+    best_energy: ``(rounds + 1, P)`` best exact cost per problem after each round.
+    acceptance, bump_acceptance: ``(rounds, K)`` per temperature level (level 0 coldest).
+    swap_acceptance: ``(rounds, K-1)`` between neighbouring levels.
+    temperatures: ``(rounds + 1, K)`` the ladder of problem 0, relative to its scale.
+    round_trips: total cold-hot-cold round trips over all chains.
+    barrier: Lambda, the summed swap rejection of the last round (about
+      ``2 Lambda + 1`` levels suit the problem).
+    """
+
+    best_energy: np.ndarray
+    acceptance: np.ndarray
+    bump_acceptance: np.ndarray
+    swap_acceptance: np.ndarray
+    temperatures: np.ndarray
+    round_trips: int
+    barrier: float
+    proposals: int
+    exact_evaluations: int
+    compile_seconds: float
+    kernel_seconds: float
+
+    def summary(self) -> dict:
+        return {
+            "round_trips": int(self.round_trips),
+            "barrier": round(float(self.barrier), 4),
+            "final_acceptance": [round(float(a), 3) for a in self.acceptance[-1]] if len(self.acceptance) else [],
+            "final_swap_acceptance": [round(float(a), 3) for a in self.swap_acceptance[-1]] if len(self.swap_acceptance) else [],
+            "proposals": int(self.proposals),
+            "exact_evaluations": int(self.exact_evaluations),
+            "compile_seconds": round(self.compile_seconds, 3),
+            "kernel_seconds": round(self.kernel_seconds, 3),
+        }
+
+
+@dataclass
+class RouteCost:
+    """Exact float64 evaluation of one unpadded route."""
+
+    route: np.ndarray
+    eta_hours: np.ndarray
+    leg_length_nm: np.ndarray
+    leg_cost: np.ndarray
+    S: float
+    T: float
+    C: float
+    length_nm: float
+    inside_field: bool
+    clear_of_land: bool
+
+    @property
+    def feasible(self) -> bool:
+        return bool(self.inside_field and self.clear_of_land)
+
+    def cost_dict(self) -> dict:
+        return {"S": self.S, "T": self.T, "C": self.C, "length_nm": self.length_nm}
+
+
+@dataclass
+class Result:
+    """The outcome of :func:`solve` (see SPEC section 7 for its JSON form)."""
+
+    route: np.ndarray
+    eta_hours: np.ndarray
+    cost: dict
+    feasible: bool
+    initial_routes: int
+    evaluations: int
+    wall_seconds: float
+    seed: int
+    leg_length_nm: np.ndarray
+    leg_cost: np.ndarray
+    families: list
+    best_family: str
+    diagnostics: Diagnostics
+    initial_polylines: list
+    warnings: list = dataclass_field(default_factory=list)
+    snapped: list = dataclass_field(default_factory=list)
+    alpha: float = 0.5
+
+    def to_json(self) -> dict:
+        return {
+            "route": self.route.tolist(),
+            "eta_hours": self.eta_hours.tolist(),
+            "cost": {k: float(v) for k, v in self.cost.items()},
+            "feasible": bool(self.feasible),
+            "initial_routes": int(self.initial_routes),
+            "evaluations": int(self.evaluations),
+            "wall_seconds": float(self.wall_seconds),
+            "seed": int(self.seed),
+            "alpha": float(self.alpha),
+            "best_family": self.best_family,
+            "families": self.families,
+            "snapped": self.snapped,
+            "warnings": self.warnings,
+            "diagnostics": self.diagnostics.summary(),
+        }
+
+
+def cost_model(problem: Problem) -> CostModel:
+    return CostModel(geometry=problem.geometry_object, comfort=problem.comfort_model, layout=field_layout(problem.field))
+
+
+def params_for(problem: Problem, alpha=None, departure_offset=None, dtype=np.float32) -> CostParams:
+    return CostParams(
+        alpha=np.asarray(problem.alpha if alpha is None else alpha, dtype),
+        speed=np.asarray(problem.speed, dtype),
+        Zw=np.asarray(problem.Zw, dtype),
+        Zv=np.asarray(problem.Zv, dtype),
+        departure_offset=np.asarray(problem.departure_offset_hours if departure_offset is None else departure_offset, dtype),
+    )
+
+
+def _field_as(field: Field, dtype) -> Field:
+    return Field(*(jnp.asarray(np.asarray(a), dtype) for a in field))
+
+
+def _land_of(problem: Problem, dtype):
+    land = problem_land(problem)
+    return type(land)(*(jnp.asarray(np.asarray(a), dtype) for a in land))
+
+
+def problem_land(problem: Problem):
+    from .obstacles import land_raster
+
+    return land_raster(problem) if problem.obstacles else empty_land()
+
+
+def evaluate_exact(problem: Problem, route, alpha=None, departure_offset=None) -> RouteCost:
+    """Exact cost of ``route[(n, 2)]`` as given, in float64, with shapely validation."""
+    from .obstacles import route_clear_exact
+
+    route = np.asarray(route, dtype=np.float64)
+    model = cost_model(problem)
+    with jax.enable_x64(True):
+        params = jax.tree_util.tree_map(jnp.asarray, params_for(problem, alpha, departure_offset, np.float64))
+        ev = _evaluate64(jnp.asarray(route), route.shape[0], params, _field_as(problem.field, jnp.float64), model)
+        ev = jax.tree_util.tree_map(np.asarray, ev)
+    clear = route_clear_exact(problem, route)
+    return RouteCost(
+        route=route,
+        eta_hours=ev.arrival_hours,
+        leg_length_nm=ev.lengths,
+        leg_cost=ev.leg_cost,
+        S=float(ev.S),
+        T=float(ev.T),
+        C=float(ev.C),
+        length_nm=float(ev.length),
+        inside_field=bool(ev.inside),
+        clear_of_land=bool(clear),
+    )
+
+
+def _evaluate64(points, count, params, field, model):
+    return jax.jit(evaluate_route, static_argnames=("model",))(points, count, params, field, model)
+
+
+def default_families(problem: Problem) -> list[tuple[str, np.ndarray]]:
+    """Named initial polylines: the problem's own, else bypass families or the straight line."""
+    if problem.families:
+        return list(problem.families)
+    if problem.obstacles:
+        from .families import bypass_families
+
+        return bypass_families(problem)
+    return [("direct", np.array([problem.start, problem.end]))]
+
+
+def working_capacity(problem: Problem, counts) -> int:
+    """A padded size that leaves room to split, never above the scenario's capacity."""
+    need = max(counts)
+    room = int(math.ceil(max(2.5 * need, need + 16) / 16.0) * 16)
+    return max(min(problem.capacity, room), need)
+
+
+@dataclass
+class BatchOutcome:
+    """Best route per problem of a batch, with diagnostics."""
+
+    points: list  # per problem, (count, 2) float64
+    energies: np.ndarray  # (P,) float32 kernel energies after polish
+    diagnostics: Diagnostics
+    evaluations: int
+
+
+def _progress(total, enabled):
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc="tempering", unit="round", file=sys.stderr, delay=2.0, leave=False)
+
+
+def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, config=None, progress=False, problem_ids=None) -> BatchOutcome:
+    """Anneal every (initial route, alpha, departure) combination in one compiled batch.
+
+    ``initial`` holds unpadded ``(n, 2)`` polylines at waypoint spacing.
+    Problems are ordered route-major: ``p = (route * len(alphas) + a) * len(departures) + d``.
+    """
+    opt = problem.optimiser
+    config = config or TemperingConfig(
+        temperatures=opt.temperatures,
+        replicas=opt.replicas,
+        rounds=opt.rounds,
+        steps_per_round=opt.steps_per_round,
+        move=opt.move,
+        bumps_per_step=1 if opt.bump_fraction > 0 else 0,
+    )
+    departures = [problem.departure_offset_hours] if departures is None else list(departures)
+    alphas = list(alphas)
+    combos = [(r, a, d) for r in range(len(initial)) for a in alphas for d in departures]
+    P, R, K = len(combos), config.replicas, config.temperatures
+    G = P * R
+    capacity = working_capacity(problem, [p.shape[0] for p in initial])
+    padded = [pad_route(p, capacity) for p in initial]
+    points = np.stack([padded[r][0] for r, _, _ in combos])
+    counts = np.array([padded[r][1] for r, _, _ in combos], dtype=np.int32)
+    params = CostParams(
+        alpha=np.array([a for _, a, _ in combos], np.float32),
+        speed=np.full((P,), problem.speed, np.float32),
+        Zw=np.broadcast_to(problem.Zw.astype(np.float32), (P, 2, 2)),
+        Zv=np.broadcast_to(problem.Zv.astype(np.float32), (P, 2, 2)),
+        departure_offset=np.array([d for _, _, d in combos], np.float32),
+    )
+    model = cost_model(problem)
+    has_land = bool(problem.obstacles)
+    field = _field_as(problem.field, jnp.float32)
+    land = _land_of(problem, jnp.float32)
+    group_params = jax.tree_util.tree_map(lambda a: jnp.asarray(np.repeat(a, R, axis=0)), params)
+    context = Context(params=group_params, field=field, land=land)
+    ids = np.arange(P) if problem_ids is None else np.asarray(problem_ids)
+    base = jax.random.PRNGKey(seed)
+    group_keys = jnp.stack([jax.random.fold_in(jax.random.fold_in(base, int(i)), r) for i in ids for r in range(R)])
+    group_points = np.broadcast_to(np.repeat(points, R, axis=0)[:, None], (G, K, capacity, 2))
+    group_counts = np.broadcast_to(np.repeat(counts, R)[:, None], (G, K))
+
+    t0 = time.perf_counter()
+    spacing = problem.spacing
+    chains = build_chains(
+        jnp.asarray(group_points, jnp.float32), jnp.asarray(group_counts), jnp.float32(spacing), context, model, has_land
+    )
+    state = init_state(group_keys, chains)
+    ev = state.chains.evaluation
+    scale = np.asarray(
+        params.alpha.repeat(R) * np.asarray(ev.T[:, 0])
+        + (1 - params.alpha.repeat(R)) * np.abs(np.asarray(ev.leg_comfort[:, 0])).sum(-1)
+    )
+    scale = np.maximum(scale, 1e-6 * np.maximum(np.asarray(ev.T[:, 0]), 1e-6))
+    relative = np.geomspace(opt.t_cold, opt.t_hot, K) if K > 1 else np.array([opt.t_cold])
+    temperature = scale[:, None] * relative[None, :]
+    step_nm = spacing * np.clip(0.5 * np.sqrt(relative / opt.t_hot), 1e-3, 0.5)[None, :].repeat(G, 0)
+    bump_nm = 2.0 * step_nm
+    best_history = [np.asarray(state.best_energy).reshape(P, -1).min(-1)]
+    acc_hist, bump_hist, swap_hist, temp_hist = [], [], [], [relative.copy()]
+    proposals = exact = 0
+    compile_seconds = kernel_seconds = 0.0
+    bar = _progress(config.rounds, progress)
+    for round_index in range(config.rounds):
+        schedule = Schedule(
+            temperature=jnp.asarray(temperature, jnp.float32),
+            step_nm=jnp.asarray(step_nm, jnp.float32),
+            bump_nm=jnp.asarray(bump_nm, jnp.float32),
+            guided_fraction=jnp.float32(opt.guided_fraction),
+            bump_fraction=jnp.float32(opt.bump_fraction),
+        )
+        tr = time.perf_counter()
+        state, stats = tempering_round(state, schedule, context, config, model, has_land)
+        stats = jax.tree_util.tree_map(np.asarray, stats)
+        elapsed = time.perf_counter() - tr
+        if round_index == 0:
+            compile_seconds = elapsed
+        else:
+            kernel_seconds += elapsed
+        proposals += int(stats.proposals)
+        exact += int(stats.evaluations)
+        pooled = lambda a: a.reshape(P, R, -1).sum(1)  # noqa: E731 - pool replicas of a problem
+        move_rate = pooled(stats.move_accepted) / np.maximum(pooled(stats.move_proposed), 1)
+        bump_rate = pooled(stats.bump_accepted) / np.maximum(pooled(stats.bump_proposed), 1)
+        rejection = pooled(stats.swap_rejection) / np.maximum(pooled(stats.swap_attempts), 1)
+        step_nm = step_nm * np.repeat(np.exp(2.0 * (move_rate - TARGET_ACCEPTANCE)), R, 0)
+        bump_nm = bump_nm * np.repeat(np.exp(2.0 * (bump_rate - TARGET_BUMP_ACCEPTANCE)), R, 0)
+        step_nm = np.clip(step_nm, 1e-5 * spacing, 2.0 * spacing)
+        bump_nm = np.clip(bump_nm, 1e-5 * spacing, 5.0 * spacing)
+        if config.adapt_ladder and K > 2:
+            relative_new = np.stack([adapt_ladder(temperature[p * R] / scale[p * R], rejection[p]) for p in range(P)])
+            temperature = np.repeat(relative_new, R, 0) * scale[:, None]
+        temperature = temperature * opt.cooling
+        acc_hist.append(move_rate.mean(0))
+        bump_hist.append(bump_rate.mean(0))
+        swap_hist.append(1.0 - rejection.mean(0))
+        temp_hist.append(temperature[0] / scale[0])
+        if opt.adapt_waypoints and (round_index + 1) % config.adapt_waypoints_every == 0 and round_index + 1 < config.rounds:
+            chains = build_chains(state.chains.points, state.chains.count, jnp.float32(spacing), context, model, has_land)
+            state = replace_chains(state, chains)
+        best_history.append(np.asarray(state.best_energy).reshape(P, -1).min(-1))
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(best=f"{best_history[-1].min():.5g}")
+    if bar is not None:
+        bar.close()
+
+    best_energy = np.asarray(state.best_energy).reshape(P, R * K)
+    pick = best_energy.argmin(-1)
+    best_points = np.asarray(state.best_points).reshape(P, R * K, capacity, 2)[np.arange(P), pick]
+    best_counts = np.asarray(state.best_count).reshape(P, R * K)[np.arange(P), pick]
+    energies = best_energy[np.arange(P), pick]
+    if opt.polish and opt.polish_steps > 0:
+        tp = time.perf_counter()
+        problem_context = Context(params=jax.tree_util.tree_map(jnp.asarray, params), field=field, land=land)
+        polished, chains = polish_routes(
+            jnp.asarray(best_points, jnp.float32), jnp.asarray(best_counts), problem_context, model, has_land, opt.polish_steps
+        )
+        best_points, energies = np.asarray(polished), np.asarray(chains.energy)
+        kernel_seconds += time.perf_counter() - tp
+        exact += P * opt.polish_steps * 2
+    diagnostics = Diagnostics(
+        best_energy=np.array(best_history),
+        acceptance=np.array(acc_hist),
+        bump_acceptance=np.array(bump_hist),
+        swap_acceptance=np.array(swap_hist),
+        temperatures=np.array(temp_hist),
+        round_trips=int(np.asarray(state.round_trips).sum()),
+        barrier=global_barrier(1.0 - swap_hist[-1]) if swap_hist else 0.0,
+        proposals=proposals,
+        exact_evaluations=exact,
+        compile_seconds=compile_seconds,
+        kernel_seconds=kernel_seconds,
+    )
+    del t0
+    routes = [best_points[p, : int(best_counts[p])].astype(np.float64) for p in range(P)]
+    for route, (r, _, _) in zip(routes, combos):
+        route[0], route[-1] = initial[r][0], initial[r][-1]  # start and end exact
+    return BatchOutcome(points=routes, energies=energies, diagnostics=diagnostics, evaluations=proposals + exact)
+
+
+def check_endpoints(problem: Problem) -> None:
+    """Refuse to solve when start or end lies outside the field (SPEC section 3)."""
+    field = problem.field
+    for name, point in (("start", problem.start), ("end", problem.end)):
+        x, y = float(point[0]), float(point[1])
+        if not (field.x[0] <= x <= field.x[-1] and field.y[0] <= y <= field.y[-1]):
+            raise InfeasibleProblemError(
+                f"{problem.source}: {name} ({x:g}, {y:g}) lies outside the field's extent "
+                f"x in [{field.x[0]:g}, {field.x[-1]:g}], y in [{field.y[0]:g}, {field.y[-1]:g}]"
+            )
+    hours = problem.departure_offset_hours
+    if not field.steady and not (field.hours[0] <= hours <= field.hours[-1]):
+        raise InfeasibleProblemError(
+            f"{problem.source}: departure lies outside the field's time range "
+            f"({hours:g} h on an axis of [{field.hours[0]:g}, {field.hours[-1]:g}] h)"
+        )
+
+
+def solve(problem: Problem, seed: int | None = None, progress: bool = False) -> Result:
+    """Optimise the route of ``problem``; see the module docstring."""
+    wall = time.perf_counter()
+    seed = problem.optimiser.seed if seed is None else int(seed)
+    check_endpoints(problem)
+    notes = warn_if_ill_posed(problem)
+    families = default_families(problem)
+    geometry = problem.geometry_object
+    initial = [densify(poly, problem.spacing, geometry) for _, poly in families]
+    outcome = run_batch(problem, initial, [problem.alpha], seed=seed, progress=progress)
+    evaluated = [evaluate_exact(problem, route) for route in outcome.points]
+    fallback = [evaluate_exact(problem, route) for route in initial]
+    family_rows = []
+    candidates = []
+    for (name, _), cost, start_cost in zip(families, evaluated, fallback):
+        chosen = cost if cost.feasible else start_cost
+        family_rows.append({"name": name, "S": chosen.S, "feasible": chosen.feasible, "initial_S": start_cost.S})
+        candidates.append(chosen)
+    order = sorted(range(len(candidates)), key=lambda i: (not candidates[i].feasible, candidates[i].S))
+    best = candidates[order[0]]
+    if not best.feasible:
+        notes.append("no feasible route was found: the reported route is infeasible")
+    return Result(
+        route=best.route,
+        eta_hours=best.eta_hours,
+        cost=best.cost_dict(),
+        feasible=best.feasible,
+        initial_routes=len(families),
+        evaluations=outcome.evaluations,
+        wall_seconds=time.perf_counter() - wall,
+        seed=seed,
+        leg_length_nm=best.leg_length_nm,
+        leg_cost=best.leg_cost,
+        families=family_rows,
+        best_family=families[order[0]][0],
+        diagnostics=outcome.diagnostics,
+        initial_polylines=initial,
+        warnings=notes,
+        snapped=list(problem.snapped),
+        alpha=problem.alpha,
+    )
+
+
+def evaluate(problem: Problem, route) -> dict:
+    """SPEC section 7's ``evaluate``: cost parts plus ``feasible`` of a route as given."""
+    cost = evaluate_exact(problem, route)
+    return {**cost.cost_dict(), "feasible": cost.feasible}
+
+
+__all__ = ["solve", "evaluate", "Result", "Diagnostics", "run_batch", "evaluate_exact", "straight_route", "InfeasibleProblemError"]

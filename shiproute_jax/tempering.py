@@ -1,0 +1,315 @@
+"""Parallel tempering of many annealing chains in one compiled kernel.
+
+The batch is ``G`` groups of ``K`` temperature levels: a group is one
+*problem* (an initial route with its cost parameters: a bypass family, an
+alpha, a departure, ...) times one independent replica. Each round scans
+``steps_per_round`` steps of local exploration (waypoint sweeps or the
+paper's single moves, plus smooth bumps) followed by a non-reversible
+deterministic even/odd (DEO) swap between neighbouring temperatures.
+Swaps exchange temperature *indices*, not routes (as in Pigeons.jl).
+
+Between rounds, on the host, the ladder is adapted so that swap rejection is
+even along it (Syed et al., JRSSB 2021), step sizes are tuned to their target
+acceptance, the whole ladder may be cooled (the paper's annealing schedule,
+i.e. annealed tempering), and the paper's split/merge rule is applied.
+Every number that changes between rounds is an array: nothing recompiles.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .cost import CostModel, CostParams
+from .field import Field
+from .land import LandRaster
+from .moves import Chain, Context, bump_move, make_chain, single_move, sweep_move
+from .route import adapt_waypoints
+
+MOVE_KINDS = ("sweep", "single")
+TARGET_ACCEPTANCE = 0.3
+TARGET_BUMP_ACCEPTANCE = 0.2
+
+
+@dataclass(frozen=True)
+class TemperingConfig:
+    """Static shape and loop-length choices of the kernel (hashable)."""
+
+    temperatures: int = 8
+    replicas: int = 2
+    rounds: int = 24
+    steps_per_round: int = 40
+    move: str = "sweep"
+    single_moves_per_step: int = 8
+    bumps_per_step: int = 1
+    adapt_waypoints_every: int = 4
+    adapt_ladder: bool = True
+
+
+class Schedule(NamedTuple):
+    """Per-round dynamic knobs, indexed ``[group, level]`` (level 0 is coldest)."""
+
+    temperature: jax.Array  # (G, K)
+    step_nm: jax.Array  # (G, K)
+    bump_nm: jax.Array  # (G, K)
+    guided_fraction: jax.Array  # ()
+    bump_fraction: jax.Array  # ()
+
+
+class TemperingState(NamedTuple):
+    chains: Chain  # leading (G, K)
+    chain_keys: jax.Array  # (G, K) PRNG keys, one stream per chain slot
+    group_keys: jax.Array  # (G,) PRNG keys for the swaps of each group
+    level: jax.Array  # (G, K) temperature level held by each chain slot
+    best_points: jax.Array  # (G, K, n, 2)
+    best_count: jax.Array  # (G, K)
+    best_energy: jax.Array  # (G, K)
+    last_extreme: jax.Array  # (G, K) -1 none, 0 coldest, 1 hottest last visited
+    round_trips: jax.Array  # (G, K)
+
+
+class RoundStats(NamedTuple):
+    """Counts accumulated over one round, per level ``(G, K)`` or level pair ``(G, K-1)``."""
+
+    move_accepted: jax.Array
+    move_proposed: jax.Array
+    bump_accepted: jax.Array
+    bump_proposed: jax.Array
+    swap_rejection: jax.Array
+    swap_attempts: jax.Array
+    proposals: jax.Array  # () waypoint proposals made (all chains)
+    evaluations: jax.Array  # () exact route evaluations made (all chains)
+
+
+def _zeros_stats(G, K):
+    f = jnp.zeros((G, K), jnp.float32)
+    p = jnp.zeros((G, K - 1), jnp.float32)
+    return RoundStats(f, f, f, f, p, p, jnp.zeros((), jnp.float32), jnp.zeros((), jnp.float32))
+
+
+def _per_level(level, values, K):
+    return jax.vmap(lambda lv, v: jnp.zeros((K,), jnp.float32).at[lv].add(v.astype(jnp.float32)))(level, values)
+
+
+CONTEXT_AXES = (Context(params=0, field=None, land=None), Context(params=None, field=None, land=None))
+
+
+def _over_chains(fn):
+    """vmap ``fn(key, chain, temperature, knob, context)`` over groups, then levels."""
+    inner = jax.vmap(fn, in_axes=(0, 0, 0, 0, CONTEXT_AXES[1]))
+    return jax.vmap(inner, in_axes=(0, 0, 0, 0, CONTEXT_AXES[0]))
+
+
+def swap_group(key, energy, level, temperature, parity):
+    """One DEO swap round for one group: levels ``l, l+1`` with ``l % 2 == parity``.
+
+    Returns the new level of each chain slot, the rejection probability of
+    each attempted pair (0 where not attempted) and the attempt mask.
+    """
+    K = energy.shape[0]
+    chain_at = jnp.zeros((K,), jnp.int32).at[level].set(jnp.arange(K, dtype=jnp.int32))
+    energy_at = energy[chain_at]
+    beta = 1.0 / temperature
+    log_ratio = (beta[:-1] - beta[1:]) * (energy_at[:-1] - energy_at[1:])
+    log_ratio = jnp.nan_to_num(log_ratio, nan=-jnp.inf, posinf=jnp.inf, neginf=-jnp.inf)
+    attempt = (jnp.arange(K - 1) % 2) == parity
+    log_u = jnp.log(jax.random.uniform(key, (K - 1,), minval=1e-38, maxval=1.0))
+    accept = attempt & (log_u < log_ratio)
+    rejection = jnp.where(attempt, 1.0 - jnp.exp(jnp.minimum(log_ratio, 0.0)), 0.0)
+    up = jnp.concatenate([accept, jnp.zeros((1,), bool)])
+    down = jnp.concatenate([jnp.zeros((1,), bool), accept])
+    source = jnp.arange(K) + up.astype(jnp.int32) - down.astype(jnp.int32)
+    new_chain_at = chain_at[source]
+    new_level = jnp.zeros((K,), jnp.int32).at[new_chain_at].set(jnp.arange(K, dtype=jnp.int32))
+    return new_level, rejection, attempt.astype(jnp.float32)
+
+
+def _update_trips(level, last_extreme, trips, K):
+    at_cold = level == 0
+    at_hot = level == K - 1
+    trips = trips + (at_cold & (last_extreme == 1)).astype(jnp.int32)
+    last_extreme = jnp.where(at_cold, 0, jnp.where(at_hot & (last_extreme == 0), 1, last_extreme))
+    return last_extreme, trips
+
+
+def _sweep(key, chain, temperature, step_nm, context, index, guided, model, has_land):
+    return sweep_move(key, chain, index % 2, temperature, step_nm, guided, context, model, has_land)
+
+
+def _single(key, chain, temperature, step_nm, context, index, guided, model, has_land):
+    del index
+    return single_move(key, chain, temperature, step_nm, guided, context, model, has_land)
+
+
+def _bump(key, chain, temperature, bump_nm, context, index, probability, model, has_land):
+    del index
+    return bump_move(key, chain, temperature, bump_nm, probability, context, model, has_land)
+
+
+def _take_level(table, level):
+    return jnp.take_along_axis(table, level, axis=1)
+
+
+def _step(carry, inputs, schedule: Schedule, context: Context, config: TemperingConfig, model: CostModel, has_land: bool):
+    state, stats = carry
+    step_index = inputs
+    chains = state.chains
+    G, K = state.level.shape
+    temperature = _take_level(schedule.temperature, state.level)
+    step_nm = _take_level(schedule.step_nm, state.level)
+    bump_nm = _take_level(schedule.bump_nm, state.level)
+    # Each chain and each group draws from its own stream, so a problem's
+    # result does not depend on what else shares the batch.
+    n_local = 2 if config.move == "sweep" else config.single_moves_per_step
+    n_keys = 1 + n_local + config.bumps_per_step
+    chain_keys = jax.vmap(jax.vmap(lambda k: jax.random.split(k, n_keys)))(state.chain_keys)
+    group_keys = jax.vmap(lambda k: jax.random.split(k, 2))(state.group_keys)
+
+    def repeat(move, knob, first_key, times, chains):
+        """Apply ``move`` ``times`` times (a loop, so it compiles once)."""
+
+        def body(i, carry):
+            chains, acc, prop = carry
+            chains, a, p = _over_chains(functools.partial(move, index=i))(
+                chain_keys[:, :, first_key + i], chains, temperature, knob, context
+            )
+            return chains, acc + a, prop + p
+
+        zeros = jnp.zeros((G, K), jnp.int32)
+        return jax.lax.fori_loop(0, times, body, (chains, zeros, zeros))
+
+    if config.move == "sweep":
+        sweep = functools.partial(_sweep, guided=schedule.guided_fraction, model=model, has_land=has_land)
+        chains, accepted, proposed = repeat(sweep, step_nm, 1, 2, chains)
+    else:
+        single = functools.partial(_single, guided=schedule.guided_fraction, model=model, has_land=has_land)
+        chains, accepted, proposed = repeat(single, step_nm, 1, n_local, chains)
+    exact = n_local
+    bump = functools.partial(_bump, probability=schedule.bump_fraction, model=model, has_land=has_land)
+    chains, bump_acc, bump_prop = repeat(bump, bump_nm, 1 + n_local, config.bumps_per_step, chains)
+
+    level, rejection, attempts = jax.vmap(swap_group, in_axes=(0, 0, 0, 0, None))(
+        group_keys[:, 1], chains.energy, state.level, schedule.temperature, step_index % 2
+    )
+    last_extreme, trips = _update_trips(level, state.last_extreme, state.round_trips, K)
+
+    better = chains.energy < state.best_energy
+    state = TemperingState(
+        chains=chains,
+        chain_keys=chain_keys[:, :, 0],
+        group_keys=group_keys[:, 0],
+        level=level,
+        best_points=jnp.where(better[..., None, None], chains.points, state.best_points),
+        best_count=jnp.where(better, chains.count, state.best_count),
+        best_energy=jnp.where(better, chains.energy, state.best_energy),
+        last_extreme=last_extreme,
+        round_trips=trips,
+    )
+    stats = RoundStats(
+        move_accepted=stats.move_accepted + _per_level(state.level, accepted, K),
+        move_proposed=stats.move_proposed + _per_level(state.level, proposed, K),
+        bump_accepted=stats.bump_accepted + _per_level(state.level, bump_acc, K),
+        bump_proposed=stats.bump_proposed + _per_level(state.level, bump_prop, K),
+        swap_rejection=stats.swap_rejection + rejection,
+        swap_attempts=stats.swap_attempts + attempts,
+        proposals=stats.proposals + jnp.sum(proposed).astype(jnp.float32),
+        evaluations=stats.evaluations + jnp.float32(G * K * (exact + config.bumps_per_step)),
+    )
+    return (state, stats), None
+
+
+TRACE_COUNT = {"round": 0}
+
+
+@functools.partial(jax.jit, static_argnames=("config", "model", "has_land"))
+def tempering_round(state: TemperingState, schedule: Schedule, context: Context, config: TemperingConfig, model: CostModel, has_land: bool):
+    """One round: ``steps_per_round`` exploration steps, each followed by a DEO swap.
+
+    Args:
+      state: batch state with leading ``(G, K)``.
+      schedule: temperatures, step sizes (indexed by level) and move knobs.
+      context: ``params`` with leading ``(G,)``; shared field and land raster.
+
+    Returns:
+      ``(state, stats)``.
+    """
+    TRACE_COUNT["round"] += 1
+    G, K = state.level.shape
+    steps = jnp.arange(config.steps_per_round)
+    body = functools.partial(_step, schedule=schedule, context=context, config=config, model=model, has_land=has_land)
+    (state, stats), _ = jax.lax.scan(body, (state, _zeros_stats(G, K)), steps)
+    return state, stats
+
+
+@functools.partial(jax.jit, static_argnames=("model", "has_land"))
+def build_chains(points, count, spacing, context: Context, model: CostModel, has_land: bool) -> Chain:
+    """Chains for ``points[(G, K, n, 2)]`` after the paper's split/merge rule, evaluated exactly.
+
+    One compiled function serves both the initial routes (already at spacing,
+    so the rule leaves them be) and the periodic re-adaptation.
+    """
+
+    def one(points, count, ctx):
+        points, count = adapt_waypoints(points, count, spacing, model.geometry)
+        return make_chain(points, count, ctx, model, has_land)
+
+    make = jax.vmap(jax.vmap(one, in_axes=(0, 0, CONTEXT_AXES[1])), in_axes=(0, 0, CONTEXT_AXES[0]))
+    return make(points, count, context)
+
+
+def init_state(group_keys, chains: Chain) -> TemperingState:
+    """The batch state for ``chains`` (leading ``(G, K)``), chain ``k`` at level ``k``.
+
+    ``group_keys[(G,)]`` seeds each group; its chains' streams derive from it.
+    """
+    G, K = chains.count.shape
+    level = jnp.broadcast_to(jnp.arange(K, dtype=jnp.int32), (G, K))
+    split = jax.vmap(lambda k: jax.random.split(k, K + 1))(group_keys)
+    return TemperingState(
+        chains=chains,
+        chain_keys=split[:, 1:],
+        group_keys=split[:, 0],
+        level=level,
+        best_points=chains.points,
+        best_count=chains.count,
+        best_energy=chains.energy,
+        last_extreme=jnp.where(level == 0, 0, -1),
+        round_trips=jnp.zeros((G, K), jnp.int32),
+    )
+
+
+def replace_chains(state: TemperingState, chains: Chain) -> TemperingState:
+    """Swap in re-adapted chains, keeping each slot's best route so far."""
+    better = chains.energy < state.best_energy
+    return state._replace(
+        chains=chains,
+        best_points=jnp.where(better[..., None, None], chains.points, state.best_points),
+        best_count=jnp.where(better, chains.count, state.best_count),
+        best_energy=jnp.where(better, chains.energy, state.best_energy),
+    )
+
+
+def adapt_ladder(temperature: np.ndarray, rejection: np.ndarray) -> np.ndarray:
+    """Re-space one ladder so that the cumulative swap rejection is even along it.
+
+    ``temperature[(K,)]`` ascending from coldest; ``rejection[(K-1,)]`` the
+    mean rejection probability between neighbours. Endpoints stay fixed; the
+    barrier is interpolated linearly in log temperature (Syed et al. 2021).
+    """
+    K = temperature.shape[0]
+    if K < 3:
+        return temperature
+    barrier = np.concatenate([[0.0], np.cumsum(np.clip(rejection, 1e-6, 1.0))])
+    log_t = np.log(temperature)
+    targets = np.linspace(0.0, barrier[-1], K)
+    return np.exp(np.interp(targets, barrier, log_t))
+
+
+def global_barrier(rejection: np.ndarray) -> float:
+    """Lambda: the summed rejection along the ladder (about 2 Lambda + 1 levels suit)."""
+    return float(np.sum(rejection))
