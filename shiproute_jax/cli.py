@@ -98,8 +98,8 @@ def _say(args, message: str) -> None:
 
 
 def _exports(args, problem, result) -> None:
-    from . import export
-
+    if any(getattr(args, name, None) for name in ("geojson", "gpx", "csv")):
+        from . import export
     if getattr(args, "geojson", None):
         export.write_geojson(args.geojson, result, problem)
     if getattr(args, "gpx", None):
@@ -235,8 +235,28 @@ def cmd_demo(args) -> int:
 COMMANDS = {"solve": cmd_solve, "evaluate": cmd_evaluate, "sweep": cmd_sweep, "demo": cmd_demo}
 
 
+def enable_compilation_cache() -> None:
+    """Keep compiled kernels on disk so that a second run skips XLA compilation.
+
+    The cache lives in ``$SHIPROUTE_CACHE`` (default ``~/.cache/shiproute_jax``);
+    ``SHIPROUTE_CACHE=off`` disables it (cold runs, e.g. for benchmarks).
+    """
+    location = os.environ.get("SHIPROUTE_CACHE", str(pathlib.Path.home() / ".cache" / "shiproute_jax"))
+    if location.lower() in ("off", "0", "none", ""):
+        return
+    import jax
+
+    try:
+        pathlib.Path(location).mkdir(parents=True, exist_ok=True)
+        jax.config.update("jax_compilation_cache_dir", location)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    except OSError:
+        pass  # an unwritable cache only costs time
+
+
 def main(argv=None) -> int:
     try:
+        enable_compilation_cache()
         args = _build_parser().parse_args(argv)
         return COMMANDS[args.command](args)
     except ShiprouteError as error:

@@ -108,12 +108,16 @@ def _bracket(axis, position, uniform: bool):
     return index, fraction, inside
 
 
-def _bilinear(slab, ix, iy, fx, fy):
-    """Bilinear interpolation of ``slab[(ny, nx, C)]`` at one cell position."""
-    v00 = slab[iy, ix]
-    v01 = slab[iy, ix + 1]
-    v10 = slab[iy + 1, ix]
-    v11 = slab[iy + 1, ix + 1]
+def _bilinear(values, it, ix, iy, fx, fy):
+    """Bilinear interpolation of ``values[(nt, ny, nx, C)]`` in time slice ``it``.
+
+    Indexing all axes at once matters: under ``vmap`` a slice ``values[it]``
+    would gather a whole slab per sample.
+    """
+    v00 = values[it, iy, ix]
+    v01 = values[it, iy, ix + 1]
+    v10 = values[it, iy + 1, ix]
+    v11 = values[it, iy + 1, ix + 1]
     bottom = v00 + fx * (v01 - v00)
     top = v10 + fx * (v11 - v10)
     return bottom + fy * (top - bottom)
@@ -137,11 +141,11 @@ def sample(field: Field, layout: FieldLayout, position, hours):
     iy, fy, inside_y = _bracket(field.y, position[1], layout.uniform_y)
     inside = inside_x & inside_y
     if layout.steady:
-        values = _bilinear(field.values[0], ix, iy, fx, fy)
+        values = _bilinear(field.values, 0, ix, iy, fx, fy)
         return values, jnp.zeros_like(values), inside
     it, ft, inside_t = _bracket(field.hours, hours, layout.uniform_t)
-    before = _bilinear(field.values[it], ix, iy, fx, fy)
-    after = _bilinear(field.values[it + 1], ix, iy, fx, fy)
+    before = _bilinear(field.values, it, ix, iy, fx, fy)
+    after = _bilinear(field.values, it + 1, ix, iy, fx, fy)
     rate = (after - before) / (field.hours[it + 1] - field.hours[it])
     return before + ft * (after - before), rate, inside & inside_t
 

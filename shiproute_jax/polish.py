@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import optax
 
 from .cost import CostModel, evaluate_route
-from .land import segments_clear, _bilinear
+from .land import _bilinear
 from .moves import Context, make_chain
 
 
@@ -60,7 +60,9 @@ def polish_route(points, count, context: Context, model: CostModel, has_land: bo
             value = value + _land_penalty(candidate, context, scale)
         return value
 
-    optimiser = optax.lbfgs()
+    # Backtracking compiles in about two thirds of the time of the default
+    # zoom line search and polished the test routes to the same cost.
+    optimiser = optax.lbfgs(linesearch=optax.scale_by_backtracking_linesearch(max_backtracking_steps=12, store_grad=True))
     value_and_grad = optax.value_and_grad_from_state(objective)
 
     def step(carry, _):

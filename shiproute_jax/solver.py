@@ -233,7 +233,7 @@ def _progress(total, enabled):
         return None
     from tqdm.auto import tqdm
 
-    return tqdm(total=total, desc="tempering", unit="round", file=sys.stderr, delay=2.0, leave=False)
+    return tqdm(total=total, desc="tempering", unit="round", file=sys.stderr, delay=2.0, mininterval=0.5, leave=False)
 
 
 def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, config=None, progress=False, problem_ids=None) -> BatchOutcome:

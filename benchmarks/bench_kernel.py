@@ -1,0 +1,107 @@
+"""Kernel throughput: waypoint proposals per second against batch size.
+
+Usage: python benchmarks/bench_kernel.py [--chains 64,256,1024,4096] [--capacity 64]
+
+Runs one compiled tempering round per batch size on a 100 nm plane beam
+problem (steady uniform field) and a time-dependent gridded field, after a
+compile round; reports the median of three timed rounds, the compile time
+and the resident memory.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import sys
+import time
+import pathlib
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from shiproute_jax.cost import CostModel, CostParams  # noqa: E402
+from shiproute_jax.field import Field, field_layout, uniform_field  # noqa: E402
+from shiproute_jax.geometry import Plane  # noqa: E402
+from shiproute_jax.land import empty_land  # noqa: E402
+from shiproute_jax.moves import Context  # noqa: E402
+from shiproute_jax.route import pad_route, straight_route  # noqa: E402
+from shiproute_jax.tempering import Schedule, TemperingConfig, build_chains, init_state, tempering_round  # noqa: E402
+
+
+def gridded_field(nt=49, n=128):
+    x = np.linspace(-20, 120, n)
+    y = np.linspace(-70, 70, n)
+    hours = np.linspace(0, 48, nt)
+    gx, gy = np.meshgrid(x, y)
+    values = np.zeros((nt, n, n, 4))
+    for i, h in enumerate(hours):
+        values[i, ..., 0] = np.sin(gx / 30 + h / 10)
+        values[i, ..., 1] = 1.5 + np.cos(gy / 25 - h / 12)
+        values[i, ..., 2] = 5 * np.cos(gx / 40)
+        values[i, ..., 3] = 3.0
+    return Field(x, y, hours, values)
+
+
+def measure(field, chains, capacity, move="sweep", steps=40, repeats=3):
+    K = 8
+    G = max(1, chains // K)
+    geometry = Plane()
+    model = CostModel(geometry=geometry, comfort="beam", layout=field_layout(field))
+    route = straight_route(np.array([0.0, 0.0]), np.array([100.0, 0.0]), 100 / 63, geometry)
+    points, count = pad_route(route, capacity)
+    params = CostParams(
+        alpha=jnp.full((G,), 0.5), speed=jnp.full((G,), 10.0), Zw=jnp.broadcast_to(jnp.eye(2), (G, 2, 2)),
+        Zv=jnp.broadcast_to(0.1 * jnp.eye(2), (G, 2, 2)), departure_offset=jnp.zeros((G,)),
+    )
+    f32 = Field(*(jnp.asarray(np.asarray(a), jnp.float32) for a in field))
+    land = type(empty_land())(*(jnp.asarray(a, jnp.float32) for a in empty_land()))
+    context = Context(params=params, field=f32, land=land)
+    pts = jnp.broadcast_to(jnp.asarray(points, jnp.float32), (G, K, capacity, 2))
+    cnt = jnp.full((G, K), count, jnp.int32)
+    chains_ = build_chains(pts, cnt, jnp.float32(100 / 63), context, model, False)
+    keys = jnp.stack([jax.random.PRNGKey(g) for g in range(G)])
+    state = init_state(keys, chains_)
+    schedule = Schedule(
+        temperature=jnp.broadcast_to(jnp.geomspace(1e-4, 1e-1, K), (G, K)),
+        step_nm=jnp.full((G, K), 0.3), bump_nm=jnp.full((G, K), 0.6),
+        guided_fraction=jnp.float32(0.3), bump_fraction=jnp.float32(1.0),
+    )
+    config = TemperingConfig(temperatures=K, replicas=1, steps_per_round=steps, move=move)
+    t0 = time.perf_counter()
+    state, stats = tempering_round(state, schedule, context, config, model, False)
+    jax.block_until_ready(state)
+    compile_s = time.perf_counter() - t0
+    times, proposals = [], float(stats.proposals)
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        state, stats = tempering_round(state, schedule, context, config, model, False)
+        jax.block_until_ready(state)
+        times.append(time.perf_counter() - t0)
+        proposals = float(stats.proposals)
+    median = float(np.median(times))
+    rss_gib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+    return dict(chains=G * K, capacity=capacity, compile_s=compile_s, round_s=median,
+                proposals_per_s=proposals / median, routes_per_s=float(stats.evaluations) / median, rss_gib=rss_gib)
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--chains", default="64,256,1024,4096")
+    parser.add_argument("--capacity", type=int, default=64)
+    parser.add_argument("--field", choices=["uniform", "gridded"], default="gridded")
+    parser.add_argument("--move", choices=["sweep", "single"], default="sweep")
+    args = parser.parse_args()
+    field = uniform_field([0.0, 2.0]) if args.field == "uniform" else gridded_field()
+    print(f"| chains | capacity | field | move | compile s | round s | proposals/s | exact routes/s | peak RSS GiB |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for chains in [int(c) for c in args.chains.split(",")]:
+        r = measure(field, chains, args.capacity, args.move)
+        print(f"| {r['chains']} | {r['capacity']} | {args.field} | {args.move} | {r['compile_s']:.2f} | {r['round_s']:.3f} | "
+              f"{r['proposals_per_s']:.3g} | {r['routes_per_s']:.3g} | {r['rss_gib']:.2f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
