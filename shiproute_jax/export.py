@@ -324,7 +324,8 @@ def route_gpx(result, problem=None, name: str | None = None) -> str:
         f"feasible = {str(bool(result.feasible)).lower()}, seed = {int(result.seed)}, family = {result.best_family}"
     )
     description = f"{summary}; {PLANE_MAPPING_NOTE}" if geometry == "plane" else summary
-    title = name or (f"shiproute_jax route ({getattr(problem, 'source', '<python>')})" if problem is not None else "shiproute_jax route")
+    source = getattr(problem, "source", "<python>")
+    title = name or ("shiproute_jax route" + ("" if source in (None, "", "<python>") else f" ({pathlib.Path(source).name})"))
 
     ET.register_namespace("", GPX_NAMESPACE)
     ET.register_namespace("xsi", "http://www.w3.org/2001/XMLSchema-instance")

@@ -29,6 +29,10 @@ class LandRaster(NamedTuple):
       raster may overstate the true distance (a cell diagonal).
     metric: ``(2,)`` nm per coordinate unit along x and y (for the sphere, a
       lower bound over the raster's latitudes), used to size probe spacing.
+    ports: ``(2, 2)`` start and end. Probes within ``port_radius_nm`` of them
+      are not tested: a port next to the coast is closer to land than the
+      raster can resolve. Routes there are validated exactly afterwards.
+    port_radius_nm: () that radius.
     """
 
     x: np.ndarray
@@ -36,6 +40,8 @@ class LandRaster(NamedTuple):
     distance_nm: np.ndarray
     error_nm: np.ndarray
     metric: np.ndarray
+    ports: np.ndarray
+    port_radius_nm: np.ndarray
 
 
 def empty_land() -> LandRaster:
@@ -46,6 +52,8 @@ def empty_land() -> LandRaster:
         distance_nm=np.full((2, 2), 1e9),
         error_nm=np.array(0.0),
         metric=np.array([1.0, 1.0]),
+        ports=np.zeros((2, 2)),
+        port_radius_nm=np.array(0.0),
     )
 
 
@@ -69,10 +77,12 @@ def segments_clear(a, b, land: LandRaster, geometry):
     del geometry  # probes are spaced in coordinates; the metric sizes the gap
     fractions = jnp.linspace(0.0, 1.0, PROBES_PER_SEGMENT)
     probes = a[..., None, :] + fractions[:, None] * (b - a)[..., None, :]
-    clearance = jnp.min(_bilinear(land, probes), axis=-1)
     step = (b - a) * land.metric / (PROBES_PER_SEGMENT - 1)
     half_gap = 0.5 * jnp.sqrt(jnp.sum(step * step, axis=-1))
-    return clearance > half_gap + land.error_nm
+    offsets = (probes[..., None, :] - land.ports) * land.metric
+    near_port = jnp.any(jnp.sum(offsets * offsets, axis=-1) < land.port_radius_nm**2, axis=-1)
+    margin = _bilinear(land, probes) - half_gap[..., None] - land.error_nm
+    return jnp.all((margin > 0) | near_port, axis=-1)
 
 
 def route_clear(points, count, land: LandRaster, geometry):
@@ -90,11 +100,14 @@ def _metric(geometry_name: str, y: np.ndarray) -> np.ndarray:
     return np.array([1.0, 1.0])
 
 
-def rasterise(polygons, extent, geometry_name: str, cell_nm: float = 0.5, max_cells: int = 4_000_000) -> LandRaster:
+def rasterise(polygons, extent, geometry_name: str, ports, cell_nm: float = 0.5, max_cells: int = 4_000_000,
+              port_radius_nm: float | None = None) -> LandRaster:
     """Signed distance raster of ``polygons`` (shapely, route coordinates) over ``extent``.
 
     ``extent`` is ``(xmin, xmax, ymin, ymax)`` in route coordinates. The cell
     is ``cell_nm`` nm (coarsened if the grid would exceed ``max_cells``).
+    ``ports`` are the start and end; the default port radius is what the
+    test cannot resolve: two cell diagonals plus a probe gap of a 2 nm leg.
     """
     import shapely
     from scipy.ndimage import distance_transform_edt
@@ -119,6 +132,8 @@ def rasterise(polygons, extent, geometry_name: str, cell_nm: float = 0.5, max_ce
     else:
         distance = np.full_like(gx, 1e9)
     diagonal = float(np.hypot(*sampling))
+    if port_radius_nm is None:
+        port_radius_nm = 2.0 * diagonal + 1.0 / (PROBES_PER_SEGMENT - 1)
     # Node distances are exact to within one diagonal (land may poke between
     # nodes); interpolation adds at most another diagonal.
     return LandRaster(
@@ -127,4 +142,6 @@ def rasterise(polygons, extent, geometry_name: str, cell_nm: float = 0.5, max_ce
         distance_nm=distance - diagonal,
         error_nm=np.array(diagonal),
         metric=metric,
+        ports=np.asarray(ports, dtype=np.float64).reshape(2, 2),
+        port_radius_nm=np.array(port_radius_nm),
     )

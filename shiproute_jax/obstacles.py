@@ -127,7 +127,8 @@ def land_raster(problem):
         return problem.land
     span_nm = problem.straight_length_nm
     cell = float(np.clip(span_nm / 600.0, 0.05, 1.0))
-    return rasterise(problem.obstacles, raster_extent(problem), problem.geometry, cell_nm=cell)
+    ports = np.stack([problem.start, problem.end])
+    return rasterise(problem.obstacles, raster_extent(problem), problem.geometry, ports, cell_nm=cell)
 
 
 def segment_crossings(problem, route) -> list[int]:

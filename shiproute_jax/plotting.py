@@ -10,7 +10,8 @@ works headless and leaves no figure behind. Nothing here selects a backend.
 - :func:`plot_convergence`, :func:`plot_ladder`: tempering diagnostics.
 - :func:`plot_pareto`, :func:`plot_sweep_routes`: an alpha sweep.
 - :func:`plot_leg_costs`: cost per leg along the route.
-- :func:`save_figure`, :func:`result_plot`: PNG output.
+- :func:`save_figure`, :func:`result_plot`, :func:`sweep_plot`: PNG output
+  (the ``--plot`` of ``shiproute solve`` and ``shiproute sweep``).
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ __all__ = [
     "plot_leg_costs",
     "save_figure",
     "result_plot",
+    "sweep_plot",
     "field_slab",
 ]
 
@@ -266,6 +268,8 @@ def plot_map(problem, result=None, ax=None, hours: float = 0.0, families: bool =
         sampled, _ = _bilinear(field_x, field_y, slab, X, Y)
         height = np.hypot(sampled[..., 0], sampled[..., 1])
     vmax = float(np.nanmax(height)) if height.size else 1.0
+    if height.size and float(np.nanmin(height)) > 0.97 * vmax:
+        vmax *= 2.0  # a (nearly) uniform field: a mid-range colour keeps routes and arrows visible
     mesh = ax.pcolormesh(X, Y, height, shading="gouraud", cmap=WAVE_CMAP, vmin=0.0, vmax=max(vmax, 1e-9), zorder=1)
     ax.figure.colorbar(mesh, ax=ax, label="wave height |w| (m)", shrink=0.85)
 
@@ -280,8 +284,8 @@ def plot_map(problem, result=None, ax=None, hours: float = 0.0, families: bool =
         # Direction only: unit arrows of one length, the colour map gives the height.
         U = vectors[..., 0][show] / magnitude[show]
         V = vectors[..., 1][show] / magnitude[show]
-        ax.quiver(AX[show], AY[show], U, V, angles="uv", pivot="middle", color="0.25", alpha=0.75, zorder=2,
-                  scale=ARROWS_PER_AXIS * 1.6, width=0.0025, headwidth=4)
+        ax.quiver(AX[show], AY[show], U, V, angles="uv", pivot="middle", color="0.15", alpha=0.8, zorder=2,
+                  scale=ARROWS_PER_AXIS * 1.6, width=0.0025, headwidth=4, edgecolor="white", linewidth=0.3)
 
     _draw_obstacles(ax, problem.obstacles)
     title = f"waves at {_when(problem, hours)}"
@@ -343,8 +347,9 @@ def plot_convergence(diagnostics, ax=None):
     neighbouring level pair (solid) and the move acceptance of each level
     (dashed), coloured from the coldest level (blue) to the hottest (red).
     """
-    from matplotlib.lines import Line2D
     import matplotlib
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import MaxNLocator
 
     fig, top, bottom = _two_axes(ax)
     best = _matrix(diagnostics.best_energy)
@@ -355,6 +360,8 @@ def plot_convergence(diagnostics, ax=None):
             top.plot(rounds, best[:, p], linewidth=1.0 if many else 1.5, alpha=0.7 if many else 1.0,
                      label=None if many else f"problem {p}")
         top.legend(fontsize=7, loc="upper right") if not many else None
+    top.xaxis.set_major_locator(MaxNLocator(integer=True))
+    bottom.xaxis.set_major_locator(MaxNLocator(integer=True))
     top.set_ylabel("best cost S")
     top.set_title("convergence", fontsize=10)
     top.grid(alpha=0.3)
@@ -405,6 +412,9 @@ def plot_ladder(diagnostics, ax=None):
             ax.set_yscale("log")
         if levels <= 10:
             ax.legend(fontsize=7, ncol=2, loc="best")
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("round")
     ax.set_ylabel("temperature / cost scale")
     ax.set_title("temperature ladder", fontsize=10)
@@ -469,7 +479,7 @@ def plot_sweep_routes(problem, sweep_results, ax=None):
     for row, route in zip(rows, routes):
         ax.plot(route[:, 0], route[:, 1], color=cmap(norm(row["alpha"])), linewidth=1.8, zorder=4)
     mappable = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
-    ax.figure.colorbar(mappable, ax=ax, label="alpha")
+    ax.figure.colorbar(mappable, ax=ax, label="alpha", shrink=0.8)
     _endpoints(ax, problem.start, problem.end)
     _decorate(ax, problem.geometry, view)
     ax.set_title(f"routes of {len(rows)} alpha values", fontsize=10)
@@ -534,4 +544,21 @@ def result_plot(problem, result, path, hours: float = 0.0, dpi: int = 130) -> pa
     diagnostics = getattr(result, "diagnostics", None)
     if diagnostics is not None:
         plot_convergence(diagnostics, ax=[fig.add_subplot(grid[1, 1]), fig.add_subplot(grid[2, 1])])
+    return save_figure(fig, path, dpi=dpi)
+
+
+def sweep_plot(problem, sweep_results, path, dpi: int = 130) -> pathlib.Path:
+    """The ``--plot`` PNG of ``shiproute sweep``: every alpha's route (left) and the T/C trade-off (right).
+
+    ``sweep_results`` is the sweep JSON's ``results`` list (or the whole
+    object); drawn on an Agg canvas without pyplot, like :func:`result_plot`.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(15, 6.5), layout="constrained")
+    FigureCanvasAgg(fig)
+    grid = fig.add_gridspec(1, 2, width_ratios=[1.3, 1.0])
+    plot_sweep_routes(problem, sweep_results, ax=fig.add_subplot(grid[0, 0]))
+    plot_pareto(sweep_results, ax=fig.add_subplot(grid[0, 1]))
     return save_figure(fig, path, dpi=dpi)

@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 import xarray as xr  # noqa: E402
-from shapely.geometry import Polygon, box  # noqa: E402
+from shapely.geometry import Polygon  # noqa: E402
 
 from shiproute_jax import plotting  # noqa: E402
 from shiproute_jax.errors import ShiprouteError  # noqa: E402
@@ -183,6 +183,7 @@ def test_plot_pareto_and_sweep_routes(plane, tmp_path):
     check_png(plotting.save_figure(ax.figure, tmp_path / "pareto.png"))
     ax = plotting.plot_sweep_routes(problem, {"results": rows})
     check_png(plotting.save_figure(ax.figure, tmp_path / "sweep.png"))
+    check_png(plotting.sweep_plot(problem, rows, tmp_path / "sweep_cli.png"))
 
 
 def test_result_plot(plane, sphere, tmp_path):
