@@ -105,7 +105,7 @@ def _exports(args, problem, result) -> None:
     if getattr(args, "gpx", None):
         export.write_gpx(args.gpx, result, problem)
     if getattr(args, "csv", None):
-        export.write_csv(args.csv, result)
+        export.write_csv(args.csv, result, problem)
     if getattr(args, "plot", None):
         from .plotting import result_plot
 

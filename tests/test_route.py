@@ -1,0 +1,242 @@
+"""Padded routes and the adaptive waypoint rule (SPEC sections 2 and 6:
+``L_d``: split above ``2 L_d``, merge below ``L_d / 2``)."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from shiproute_jax.geometry import Plane, Sphere
+from shiproute_jax.route import adapt_waypoints, densify, merge_close, pad_route, split_long, straight_route
+
+PLANE = Plane()
+SPHERE = Sphere()
+
+# One compiled program per (function, geometry, capacity); spacing and count are traced.
+_merge = jax.jit(merge_close, static_argnums=(3,))
+_split = jax.jit(split_long, static_argnums=(3,))
+_adapt = jax.jit(adapt_waypoints, static_argnums=(3,))
+
+CAPACITY = 64
+BIG_CAPACITY = 512
+
+
+def _run(fn, route, capacity, spacing, geometry=PLANE):
+    points, count = pad_route(route, capacity)
+    with jax.enable_x64(True):
+        out, n = fn(jnp.asarray(points), jnp.int32(count), jnp.float64(spacing), geometry)
+        out, n = np.asarray(out), int(n)
+    return out, n
+
+
+def _lengths(route):
+    return np.hypot(*np.diff(route, axis=0).T)
+
+
+def _distance_to_polyline(p, polyline):
+    best = math.inf
+    for a, b in zip(polyline[:-1], polyline[1:]):
+        ab = b - a
+        denom = float(ab @ ab)
+        s = 0.0 if denom == 0 else float(np.clip((p - a) @ ab / denom, 0.0, 1.0))
+        best = min(best, float(np.hypot(*(a + s * ab - p))))
+    return best
+
+
+# ------------------------------------------------------------------ pad_route
+def test_pad_route_repeats_last_point():
+    route = np.array([[0.0, 0.0], [1.0, 2.0], [3.0, -1.0]])
+    padded, count = pad_route(route, 8)
+    assert count == 3
+    assert padded.shape == (8, 2)
+    np.testing.assert_array_equal(padded[:3], route)
+    np.testing.assert_array_equal(padded[3:], np.broadcast_to(route[-1], (5, 2)))
+    same, n = pad_route(route, 3)
+    assert n == 3
+    np.testing.assert_array_equal(same, route)
+    with pytest.raises(ValueError):
+        pad_route(route, 2)
+
+
+# ------------------------------------------------------------------ straight_route / densify
+@pytest.mark.parametrize("spacing", [0.7, 5.0, 10.0, 33.3, 200.0])
+def test_straight_route_plane_spacing_and_endpoints(spacing):
+    start, end = np.array([3.0, -7.0]), np.array([103.0, 41.0])
+    route = straight_route(start, end, spacing, PLANE)
+    np.testing.assert_array_equal(route[0], start)
+    np.testing.assert_array_equal(route[-1], end)
+    legs = _lengths(route)
+    total = float(np.hypot(*(end - start)))
+    assert np.all(legs <= spacing * (1 + 1e-12))
+    assert route.shape[0] - 1 == max(1, math.ceil(total / spacing - 1e-9))
+    np.testing.assert_allclose(legs, total / (route.shape[0] - 1), rtol=1e-12)
+    # on the straight line
+    cross = (route[:, 0] - start[0]) * (end - start)[1] - (route[:, 1] - start[1]) * (end - start)[0]
+    np.testing.assert_allclose(cross, 0.0, atol=1e-9)
+
+
+def test_straight_route_exact_multiple():
+    route = straight_route([0.0, 0.0], [100.0, 0.0], 5.0, PLANE)
+    assert route.shape == (21, 2)
+    np.testing.assert_allclose(_lengths(route), 5.0, rtol=1e-12)
+
+
+def test_straight_route_sphere_endpoints_and_spacing():
+    start, end = np.array([22.9709, 40.5197]), np.array([25.7227, 35.1508])
+    spacing = 5.0
+    route = straight_route(start, end, spacing, SPHERE)
+    np.testing.assert_array_equal(route[0], start)
+    np.testing.assert_array_equal(route[-1], end)
+    legs = SPHERE.distance_np(route[:-1], route[1:])
+    # points are spaced linearly in (lon, lat), so haversine legs are only
+    # approximately equal; over a few hundred nm they stay within 1% of L_d
+    assert np.all(legs <= spacing * 1.01)
+    assert np.all(legs > 0.9 * spacing * 0.5)
+
+
+def test_densify_capacity_error():
+    with pytest.raises(ValueError):
+        densify(np.array([[0.0, 0.0], [100.0, 0.0]]), 1.0, PLANE, max_points=50)
+    route = densify(np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 3.0]]), 4.0, PLANE, max_points=50)
+    np.testing.assert_allclose(route, [[0, 0], [10 / 3, 0], [20 / 3, 0], [10, 0], [10, 3]], atol=1e-12)
+
+
+# ------------------------------------------------------------------ split_long
+def test_split_long_pieces_and_shape():
+    spacing = 2.0
+    # legs: 10.5 (> 2 L_d: ceil(5.25) = 6 pieces), 4.0 (= 2 L_d: kept), 4.0001 (3 pieces), 1.0 (kept)
+    route = np.array([[0.0, 0.0], [10.5, 0.0], [10.5, 4.0], [6.4999, 4.0], [6.4999, 5.0]])
+    out, n = _run(_split, route, CAPACITY, spacing)
+    assert n == 1 + 6 + 1 + 3 + 1
+    used = out[:n]
+    np.testing.assert_array_equal(used[0], route[0])
+    np.testing.assert_array_equal(used[-1], route[-1])
+    np.testing.assert_array_equal(out[n:], np.broadcast_to(route[-1], (CAPACITY - n, 2)))
+    legs = _lengths(used)
+    np.testing.assert_allclose(legs[:6], 10.5 / 6, rtol=1e-12)
+    np.testing.assert_allclose(legs[6], 4.0, rtol=1e-12)
+    np.testing.assert_allclose(legs[7:10], 4.0001 / 3, rtol=1e-9)
+    np.testing.assert_allclose(legs[10], 1.0, rtol=1e-9)
+    # every original vertex survives, in order, and every new point lies on the polyline
+    for vertex in route:
+        assert np.min(np.hypot(*(used - vertex).T)) < 1e-12
+    for p in used:
+        assert _distance_to_polyline(p, route) < 1e-9
+    assert math.isclose(legs.sum(), _lengths(route).sum(), rel_tol=1e-12)
+
+
+def test_split_long_overflow_returns_route_unchanged():
+    route = np.array([[0.0, 0.0], [40.0, 0.0], [40.0, 1.0]])
+    capacity = 8  # needs 1 + 40 + 1 points at L_d = 1
+    points, count = pad_route(route, capacity)
+    with jax.enable_x64(True):
+        out, n = _split(jnp.asarray(points), jnp.int32(count), jnp.float64(1.0), PLANE)
+        out_a, n_a = _adapt(jnp.asarray(points), jnp.int32(count), jnp.float64(1.0), PLANE)
+    assert int(n) == count
+    np.testing.assert_array_equal(np.asarray(out), points)
+    assert int(n_a) == count
+    np.testing.assert_array_equal(np.asarray(out_a), points)
+
+
+# ------------------------------------------------------------------ merge_close
+def test_merge_close_drops_close_points_keeps_ends():
+    spacing = 2.0
+    route = np.array([
+        [0.0, 0.0],   # start
+        [0.5, 0.0],   # 0.5 from start: dropped (start stays)
+        [3.0, 0.0],   # kept
+        [3.9, 0.0],   # 0.9 from previous kept: dropped
+        [4.5, 0.0],   # 1.5 from previous kept: kept
+        [8.0, 0.0],   # kept
+        [8.6, 0.0],   # 0.6 before the end: dropped (the end stays)
+        [9.0, 0.0],   # end
+    ])
+    out, n = _run(_merge, route, CAPACITY, spacing)
+    np.testing.assert_array_equal(out[:n], [[0, 0], [3, 0], [4.5, 0], [8, 0], [9, 0]])
+    np.testing.assert_array_equal(out[n:], np.broadcast_to(route[-1], (CAPACITY - n, 2)))
+
+
+def test_merge_close_never_drops_start_or_end():
+    spacing = 10.0
+    route = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
+    out, n = _run(_merge, route, CAPACITY, spacing)
+    assert n == 2
+    np.testing.assert_array_equal(out[:2], [[0, 0], [3, 0]])
+    two = np.array([[0.0, 0.0], [0.1, 0.0]])
+    out, n = _run(_merge, two, CAPACITY, spacing)
+    assert n == 2
+    np.testing.assert_array_equal(out[:2], two)
+
+
+def test_merge_close_keeps_well_spaced_route():
+    route = straight_route([0.0, 0.0], [50.0, 10.0], 5.0, PLANE)
+    out, n = _run(_merge, route, CAPACITY, 5.0)
+    assert n == route.shape[0]
+    np.testing.assert_array_equal(out[:n], route)
+
+
+# ------------------------------------------------------------------ adapt_waypoints
+def test_adapt_waypoints_jit_counts_within_capacity():
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        n_pts = int(rng.integers(2, 30))
+        route = rng.uniform(0, 40, size=(n_pts, 2))
+        out, n = _run(_adapt, route, CAPACITY, float(rng.uniform(1.0, 6.0)))
+        assert 2 <= n <= CAPACITY
+        np.testing.assert_array_equal(out[0], route[0])
+        np.testing.assert_array_equal(out[n - 1], route[-1])
+        np.testing.assert_array_equal(out[n:], np.broadcast_to(route[-1], (CAPACITY - n, 2)))
+
+
+def test_adapt_waypoints_sphere():
+    start, end = np.array([22.9709, 40.5197]), np.array([25.7227, 35.1508])
+    route = np.array([start, [23.5, 38.0], [23.51, 38.01], [25.0, 36.0], end])
+    out, n = _run(_adapt, route, BIG_CAPACITY, 5.0, SPHERE)
+    used = out[:n]
+    np.testing.assert_array_equal(used[0], start)
+    np.testing.assert_array_equal(used[-1], end)
+    legs = SPHERE.distance_np(used[:-1], used[1:])
+    assert np.all(legs <= 2 * 5.0 * (1 + 1e-3))
+    assert np.all(legs >= 0.5 * 5.0)
+
+
+polylines = st.lists(
+    st.tuples(st.floats(0.0, 20.0, allow_nan=False), st.floats(0.0, 20.0, allow_nan=False)),
+    min_size=2, max_size=15)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(route=polylines, spacing=st.floats(1.0, 4.0))
+def test_adapt_waypoints_property(route, spacing):
+    route = np.asarray(route, dtype=np.float64)
+    out, n = _run(_adapt, route, BIG_CAPACITY, spacing)
+    assert 2 <= n <= BIG_CAPACITY
+    used = out[:n]
+    np.testing.assert_array_equal(used[0], route[0])
+    np.testing.assert_array_equal(used[-1], route[-1])
+    legs = _lengths(used)
+    assert np.all(legs <= 2 * spacing * (1 + 1e-9))
+    # every spacing except the one into the fixed end point is >= L_d / 2
+    # (that last one: see test_adapt_waypoints_last_spacing_counterexample)
+    assert np.all(legs[:-1] >= spacing / 2 * (1 - 1e-9))
+    # the adapted route runs along the original polyline
+    for p in used[:: max(1, n // 12)]:
+        assert _distance_to_polyline(p, route) < 1e-7
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "merge_close drops only the last kept interior point when it is within L_d/2 of the "
+    "end; the point kept before it can also be within L_d/2 of the end, leaving a spacing "
+    "below L_d/2 after adapt_waypoints"))
+def test_adapt_waypoints_last_spacing_counterexample():
+    spacing = 1.0
+    # kept: start, (0,0), (0.3,0.45) [0.54 from (0,0)]; (0.3,0.45) is 0.45 from the
+    # end and is dropped, but then (0,0) is 0.35 from the end and stays.
+    route = np.array([[-1.0, 0.0], [0.0, 0.0], [0.3, 0.45], [0.35, 0.0]])
+    out, n = _run(_adapt, route, CAPACITY, spacing)
+    legs = _lengths(out[:n])
+    assert n == 2 or np.all(legs >= spacing / 2), legs

@@ -1,0 +1,105 @@
+"""The parallel-tempering kernel: swaps, ladder adaptation, retracing, batch invariance."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from shiproute_jax import tempering
+from shiproute_jax.problem import OptimiserConfig, create_problem
+from shiproute_jax.route import densify
+from shiproute_jax.solver import run_batch
+from shiproute_jax.tempering import adapt_ladder, swap_group
+
+SMALL = OptimiserConfig(temperatures=4, replicas=1, rounds=3, steps_per_round=5, polish=False)
+
+
+def _problem(**overrides):
+    settings = dict(wave=[0.0, 1.2], speed=10.0, alpha=0.9, comfort_model="beam", spacing=10.0, optimiser=SMALL)
+    settings.update(overrides)
+    return create_problem([0.0, 0.0], [100.0, 0.0], **settings)
+
+
+def _initial(problem):
+    return [densify(np.array([problem.start, problem.end]), problem.spacing, problem.geometry_object)]
+
+
+@pytest.mark.parametrize("parity", [0, 1])
+def test_swap_is_a_permutation_and_only_touches_its_parity(parity):
+    K = 6
+    key = jax.random.PRNGKey(3)
+    level = jnp.array([2, 0, 1, 5, 3, 4], jnp.int32)
+    # Equal temperatures: every attempted swap has ratio 1 and is accepted.
+    new_level, rejection, attempts = swap_group(key, jnp.arange(K, dtype=jnp.float32), level, jnp.ones(K), parity)
+    assert sorted(np.asarray(new_level).tolist()) == list(range(K))
+    np.testing.assert_array_equal(np.asarray(attempts), (np.arange(K - 1) % 2 == parity).astype(float))
+    np.testing.assert_allclose(np.asarray(rejection), 0.0, atol=1e-7)
+    moved = np.asarray(new_level) != np.asarray(level)
+    for chain in np.flatnonzero(moved):
+        old = int(level[chain])
+        lower = old if old % 2 == parity else old - 1
+        assert lower % 2 == parity and abs(int(new_level[chain]) - old) == 1
+
+
+def test_swap_rejects_moving_a_much_worse_route_to_the_cold_end():
+    energy = jnp.array([0.0, 100.0])  # chain 0 at level 0 (cold) is far better
+    temperature = jnp.array([1e-3, 1.0])
+    new_level, rejection, _ = swap_group(jax.random.PRNGKey(0), energy, jnp.array([0, 1]), temperature, 0)
+    np.testing.assert_array_equal(np.asarray(new_level), [0, 1])
+    assert float(rejection[0]) > 0.999
+
+
+def test_adapt_ladder_equalises_rejection_and_keeps_endpoints():
+    temperature = np.geomspace(1e-4, 1.0, 5)
+    rejection = np.array([0.9, 0.1, 0.1, 0.1])
+    new = adapt_ladder(temperature, rejection)
+    assert new[0] == pytest.approx(temperature[0]) and new[-1] == pytest.approx(temperature[-1])
+    assert np.all(np.diff(new) > 0)
+    # The hard first gap is refined: the second level moves towards the first.
+    assert new[1] < temperature[1]
+
+
+def test_no_retrace_for_new_alpha_speed_departure_or_field_values():
+    problem = _problem()
+    run_batch(problem, _initial(problem), [0.9])
+    before = tempering.TRACE_COUNT["round"]
+    other = _problem(alpha=0.7, speed=12.0, wave=[0.3, 2.0])
+    run_batch(other, _initial(other), [0.7], departures=[5.0])
+    assert tempering.TRACE_COUNT["round"] == before
+
+
+def test_one_problem_alone_equals_the_same_problem_inside_a_batch():
+    problem = _problem()
+    initial = _initial(problem)
+    alone = run_batch(problem, initial, [0.8], seed=7, problem_ids=[1])
+    batch = run_batch(problem, initial, [0.6, 0.8], seed=7, problem_ids=[0, 1])
+    np.testing.assert_allclose(alone.points[0], batch.points[1], rtol=0, atol=1e-5)
+    assert float(alone.energies[0]) == pytest.approx(float(batch.energies[1]), rel=1e-6)
+
+
+def test_same_seed_same_route_and_different_seed_differs():
+    problem = _problem()
+    initial = _initial(problem)
+    first = run_batch(problem, initial, [0.9], seed=1)
+    again = run_batch(problem, initial, [0.9], seed=1)
+    other = run_batch(problem, initial, [0.9], seed=2)
+    np.testing.assert_array_equal(first.points[0], again.points[0])
+    assert not np.array_equal(first.points[0], other.points[0])
+
+
+def test_annealing_improves_and_diagnostics_have_their_shapes():
+    problem = _problem(optimiser=SMALL.replace(rounds=4))
+    out = run_batch(problem, _initial(problem), [0.9])
+    d = out.diagnostics
+    assert d.best_energy.shape == (5, 1)
+    assert np.all(np.diff(d.best_energy[:, 0]) <= 1e-6)  # best never gets worse
+    assert d.best_energy[-1, 0] < d.best_energy[0, 0]
+    assert d.acceptance.shape == (4, 4) and d.swap_acceptance.shape == (4, 3)
+    assert np.all((d.swap_acceptance >= 0) & (d.swap_acceptance <= 1))
+    assert d.proposals > 0 and d.exact_evaluations > 0
+
+
+def test_single_move_mode_runs_and_improves():
+    problem = _problem(optimiser=SMALL.replace(move="single", rounds=4))
+    out = run_batch(problem, _initial(problem), [0.9])
+    assert out.diagnostics.best_energy[-1, 0] < out.diagnostics.best_energy[0, 0]
