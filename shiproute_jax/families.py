@@ -228,13 +228,26 @@ class _Graph:
 
     def _edges(self):
         nodes, count = self.nodes, len(self.nodes)
-        i, j = np.triu_indices(count, k=1)
-        if count > 2:
-            # The segment start-end is kept regardless (pair 0-1); others must be tangent at polygon ends.
-            tangent = _tangent(nodes[i], nodes[j], self.before[i], self.after[i]) & _tangent(
-                nodes[j], nodes[i], self.before[j], self.after[j]
-            )
-            i, j = i[tangent], j[tangent]
+        # Ring neighbours relative to each node, and the tolerances of the tangent test.
+        to_before, to_after = self.before - nodes, self.after - nodes
+        free = np.isnan(to_before[:, 0])  # start and end: no tangent condition
+        to_before[free] = 0.0
+        to_after[free] = 0.0
+        reach_before, reach_after = np.hypot(*to_before.T), np.hypot(*to_after.T)
+        rows = max(1, 1_000_000 // max(count, 1))  # pairs are built a block of rows at a time
+        pairs = []
+        for first in range(0, count, rows):
+            i, j = np.nonzero(np.arange(first, min(count, first + rows))[:, None] < np.arange(count)[None, :])
+            i += first
+            if count > 2:
+                d = nodes[j] - nodes[i]
+                length = np.hypot(d[:, 0], d[:, 1])
+                keep = _tangent(d, length, to_before[i], to_after[i], reach_before[i], reach_after[i])
+                keep &= _tangent(d, length, to_before[j], to_after[j], reach_before[j], reach_after[j])
+                i, j = i[keep], j[keep]
+            pairs.append((i, j))
+        i = np.concatenate([p[0] for p in pairs])
+        j = np.concatenate([p[1] for p in pairs])
         clear = ~self.checker.blocked(nodes[i], nodes[j])
         i, j = i[clear], j[clear]
         weights = _leg_lengths(nodes[i], nodes[j], self.geometry)
@@ -288,18 +301,21 @@ def _convex_vertices(parts):
     return np.vstack(vertices), np.vstack(before), np.vstack(after)
 
 
-def _tangent(u, v, before, after):
-    """True where the line u-v leaves both ring neighbours of vertex u on one side (or u is an endpoint)."""
-    d = v - u
-    p, n = before - u, after - u
-    cross_p = d[:, 0] * p[:, 1] - d[:, 1] * p[:, 0]
-    cross_n = d[:, 0] * n[:, 1] - d[:, 1] * n[:, 0]
-    norm_d = np.hypot(*d.T)
-    sin_p = cross_p / (norm_d * np.hypot(*p.T) + 1e-300)
-    sin_n = cross_n / (norm_d * np.hypot(*n.T) + 1e-300)
-    tol = 1e-9  # permissive: the exact shapely test decides the doubtful ones
-    opposite = ((sin_p > tol) & (sin_n < -tol)) | ((sin_p < -tol) & (sin_n > tol))
-    return np.isnan(before[:, 0]) | ~opposite
+def _tangent(d, length, to_before, to_after, reach_before, reach_after):
+    """True where the line along ``d`` through a vertex leaves both its ring neighbours on one side.
+
+    ``to_before``/``to_after`` are the neighbours relative to the vertex (zero
+    for start and end, which always pass). Permissive within a relative
+    tolerance: the exact shapely test decides doubtful pairs.
+    """
+    cross_before = d[:, 0] * to_before[:, 1] - d[:, 1] * to_before[:, 0]
+    cross_after = d[:, 0] * to_after[:, 1] - d[:, 1] * to_after[:, 0]
+    tol = 1e-9 * length
+    tol_before, tol_after = tol * reach_before, tol * reach_after
+    opposite = ((cross_before > tol_before) & (cross_after < -tol_after)) | (
+        (cross_before < -tol_before) & (cross_after > tol_after)
+    )
+    return ~opposite
 
 
 # ---------------------------------------------------------------------------

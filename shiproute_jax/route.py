@@ -60,22 +60,19 @@ def _compact(points, keep):
 
 
 def merge_close(points, count, spacing, geometry):
-    """Drop interior waypoints closer than ``spacing / 2`` to the previous kept one."""
+    """Drop interior waypoints closer than ``spacing / 2`` to the previous kept one or to the end."""
     capacity = points.shape[0]
-    index = jnp.arange(capacity)
+    index = jnp.arange(capacity, dtype=jnp.int32)
+    end = points[count - 1]
 
     def step(last_kept, i):
         close = geometry.distance(points[last_kept], points[i]) < spacing / 2
-        keep = (i < count - 1) & ~close
+        close_to_end = geometry.distance(points[i], end) < spacing / 2
+        keep = (i < count - 1) & ~close & ~close_to_end
         return jnp.where(keep, i, last_kept), keep
 
     _, keep_interior = jax.lax.scan(step, jnp.int32(0), index[1:])
     keep = jnp.concatenate([jnp.array([True]), keep_interior]) | (index == count - 1)
-    # The last kept interior point may sit too close to the fixed end point.
-    interior = keep & (index > 0) & (index < count - 1)
-    last_interior = jnp.max(jnp.where(interior, index, -1))
-    too_close = geometry.distance(points[jnp.maximum(last_interior, 0)], points[count - 1]) < spacing / 2
-    keep = keep & ~((index == last_interior) & too_close)
     return _compact(points, keep)
 
 

@@ -25,6 +25,7 @@ from .moves import Context
 from .polish import polish_routes
 from .problem import Problem, warn_if_ill_posed
 from .route import densify, pad_route, straight_route
+from .sharding import GroupSharding, usable_devices
 from .tempering import (
     Schedule,
     TemperingConfig,
@@ -271,8 +272,9 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     has_land = bool(problem.obstacles)
     field = _field_as(problem.field, jnp.float32)
     land = _land_of(problem, jnp.float32)
+    placement = GroupSharding(usable_devices(opt.devices, G))
     group_params = jax.tree_util.tree_map(lambda a: jnp.asarray(np.repeat(a, R, axis=0)), params)
-    context = Context(params=group_params, field=field, land=land)
+    context = Context(params=placement.by_group(group_params), field=placement.everywhere(field), land=placement.everywhere(land))
     ids = np.arange(P) if problem_ids is None else np.asarray(problem_ids)
     base = jax.random.PRNGKey(seed)
     group_keys = jnp.stack([jax.random.fold_in(jax.random.fold_in(base, int(i)), r) for i in ids for r in range(R)])
@@ -281,10 +283,9 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
 
     t0 = time.perf_counter()
     spacing = problem.spacing
-    chains = build_chains(
-        jnp.asarray(group_points, jnp.float32), jnp.asarray(group_counts), jnp.float32(spacing), context, model, has_land
-    )
-    state = init_state(group_keys, chains)
+    group_points, group_counts = placement.by_group((jnp.asarray(group_points, jnp.float32), jnp.asarray(group_counts)))
+    chains = build_chains(group_points, group_counts, jnp.float32(spacing), context, model, has_land)
+    state = placement.by_group(init_state(group_keys, chains))
     ev = state.chains.evaluation
     scale = np.asarray(
         params.alpha.repeat(R) * np.asarray(ev.T[:, 0])
@@ -302,14 +303,14 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     bar = _progress(config.rounds, progress)
     for round_index in range(config.rounds):
         schedule = Schedule(
-            temperature=jnp.asarray(temperature, jnp.float32),
-            step_nm=jnp.asarray(step_nm, jnp.float32),
-            bump_nm=jnp.asarray(bump_nm, jnp.float32),
+            temperature=placement.by_group(jnp.asarray(temperature, jnp.float32)),
+            step_nm=placement.by_group(jnp.asarray(step_nm, jnp.float32)),
+            bump_nm=placement.by_group(jnp.asarray(bump_nm, jnp.float32)),
             guided_fraction=jnp.float32(opt.guided_fraction),
             bump_fraction=jnp.float32(opt.bump_fraction),
         )
         tr = time.perf_counter()
-        state, stats = tempering_round(state, schedule, context, config, model, has_land)
+        state, stats = tempering_round(state, schedule, context, config.kernel_part(), model, has_land)
         stats = jax.tree_util.tree_map(np.asarray, stats)
         elapsed = time.perf_counter() - tr
         if round_index == 0:

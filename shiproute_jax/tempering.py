@@ -17,6 +17,7 @@ Every number that changes between rounds is an array: nothing recompiles.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -49,6 +50,15 @@ class TemperingConfig:
     bumps_per_step: int = 1
     adapt_waypoints_every: int = 4
     adapt_ladder: bool = True
+
+    def kernel_part(self) -> "TemperingConfig":
+        """Only the fields the compiled round depends on (shapes come from the arrays).
+
+        Passing this as the static argument lets runs that differ only in
+        host-side settings (rounds, replicas, ladder adaptation) share one
+        compiled kernel.
+        """
+        return dataclasses.replace(self, temperatures=0, replicas=0, rounds=0, adapt_waypoints_every=0, adapt_ladder=False)
 
 
 class Schedule(NamedTuple):

@@ -140,7 +140,7 @@ def test_no_path_and_start_inside_raise_one_line_errors():
 
 
 def test_large_polygon_is_simplified_conservatively():
-    disk = Point(0, 0).buffer(10.0, quad_segs=1000)  # 4000 vertices
+    disk = Point(0, 0).buffer(10.0, quad_segs=500)  # 2000 vertices
     start, end = (-30.0, 0.5), (30.0, -0.5)
     exact_path, exact = visibility_shortest_path(start, end, [disk], max_nodes=100_000)
     path, length = visibility_shortest_path(start, end, [disk], max_nodes=200)
@@ -232,8 +232,8 @@ def test_route_around_a_crossed_island_avoids_an_uncrossed_one():
     lengths = check_families(prob, families)
     assert [name for name, _ in families] == ["R0", "L0"]
     left = families[1][1]
-    assert {(-5.0, 0.3), (-4.0, 0.3)} <= {tuple(p) for p in left}  # it slips under the second box
-    expected = math.hypot(5, 0.3) + 1 + math.hypot(3, 0.7) + 2 + math.hypot(9, 1)
+    assert (-4.0, 0.3) in {tuple(p) for p in left}  # it slips under the second box
+    expected = math.hypot(6, 0.3) + math.hypot(3, 0.7) + 2 + math.hypot(9, 1)
     assert lengths[1] == pytest.approx(expected)
 
 

@@ -21,16 +21,20 @@ _merge = jax.jit(merge_close, static_argnums=(3,))
 _split = jax.jit(split_long, static_argnums=(3,))
 _adapt = jax.jit(adapt_waypoints, static_argnums=(3,))
 
-CAPACITY = 64
-BIG_CAPACITY = 512
+CAPACITY = 128  # every test uses this one capacity: one compile per function
 
 
 def _run(fn, route, capacity, spacing, geometry=PLANE):
+    """Run a jitted route function in JAX's default (float32) mode, as the
+    solver does; returns float64 NumPy points and the count."""
     points, count = pad_route(route, capacity)
-    with jax.enable_x64(True):
-        out, n = fn(jnp.asarray(points), jnp.int32(count), jnp.float64(spacing), geometry)
-        out, n = np.asarray(out), int(n)
-    return out, n
+    out, n = fn(jnp.asarray(points, jnp.float32), jnp.int32(count), jnp.float32(spacing), geometry)
+    return np.asarray(out, dtype=np.float64), int(n)
+
+
+def _f32(route):
+    """The route as float32 sees it (what the functions actually receive)."""
+    return np.asarray(np.asarray(route, np.float32), np.float64)
 
 
 def _lengths(route):
@@ -111,35 +115,36 @@ def test_split_long_pieces_and_shape():
     # legs: 10.5 (> 2 L_d: ceil(5.25) = 6 pieces), 4.0 (= 2 L_d: kept), 4.0001 (3 pieces), 1.0 (kept)
     route = np.array([[0.0, 0.0], [10.5, 0.0], [10.5, 4.0], [6.4999, 4.0], [6.4999, 5.0]])
     out, n = _run(_split, route, CAPACITY, spacing)
+    route = _f32(route)
     assert n == 1 + 6 + 1 + 3 + 1
     used = out[:n]
     np.testing.assert_array_equal(used[0], route[0])
     np.testing.assert_array_equal(used[-1], route[-1])
     np.testing.assert_array_equal(out[n:], np.broadcast_to(route[-1], (CAPACITY - n, 2)))
     legs = _lengths(used)
-    np.testing.assert_allclose(legs[:6], 10.5 / 6, rtol=1e-12)
-    np.testing.assert_allclose(legs[6], 4.0, rtol=1e-12)
-    np.testing.assert_allclose(legs[7:10], 4.0001 / 3, rtol=1e-9)
-    np.testing.assert_allclose(legs[10], 1.0, rtol=1e-9)
+    np.testing.assert_allclose(legs[:6], 10.5 / 6, rtol=1e-5)
+    np.testing.assert_allclose(legs[6], 4.0, rtol=1e-6)
+    np.testing.assert_allclose(legs[7:10], 4.0001 / 3, rtol=1e-5)
+    np.testing.assert_allclose(legs[10], 1.0, rtol=1e-5)
     # every original vertex survives, in order, and every new point lies on the polyline
-    for vertex in route:
-        assert np.min(np.hypot(*(used - vertex).T)) < 1e-12
+    vertex_slots = [int(np.argmin(np.hypot(*(used - vertex).T))) for vertex in route]
+    assert vertex_slots == [0, 6, 7, 10, 11]
+    np.testing.assert_allclose(used[vertex_slots], route, atol=1e-5)
     for p in used:
-        assert _distance_to_polyline(p, route) < 1e-9
-    assert math.isclose(legs.sum(), _lengths(route).sum(), rel_tol=1e-12)
+        assert _distance_to_polyline(p, route) < 1e-5
+    assert math.isclose(legs.sum(), _lengths(route).sum(), rel_tol=1e-6)
 
 
 def test_split_long_overflow_returns_route_unchanged():
-    route = np.array([[0.0, 0.0], [40.0, 0.0], [40.0, 1.0]])
-    capacity = 8  # needs 1 + 40 + 1 points at L_d = 1
+    route = np.array([[0.0, 0.0], [400.0, 0.0], [400.0, 1.0]])
+    capacity = CAPACITY  # needs 1 + 400 + 1 points at L_d = 1
     points, count = pad_route(route, capacity)
-    with jax.enable_x64(True):
-        out, n = _split(jnp.asarray(points), jnp.int32(count), jnp.float64(1.0), PLANE)
-        out_a, n_a = _adapt(jnp.asarray(points), jnp.int32(count), jnp.float64(1.0), PLANE)
-    assert int(n) == count
-    np.testing.assert_array_equal(np.asarray(out), points)
-    assert int(n_a) == count
-    np.testing.assert_array_equal(np.asarray(out_a), points)
+    out, n = _run(_split, route, capacity, 1.0)
+    assert n == count
+    np.testing.assert_array_equal(out, points)
+    out_a, n_a = _run(_adapt, route, capacity, 1.0)
+    assert n_a == count
+    np.testing.assert_array_equal(out_a, points)
 
 
 # ------------------------------------------------------------------ merge_close
@@ -156,6 +161,7 @@ def test_merge_close_drops_close_points_keeps_ends():
         [9.0, 0.0],   # end
     ])
     out, n = _run(_merge, route, CAPACITY, spacing)
+    assert n == 5
     np.testing.assert_array_equal(out[:n], [[0, 0], [3, 0], [4.5, 0], [8, 0], [9, 0]])
     np.testing.assert_array_equal(out[n:], np.broadcast_to(route[-1], (CAPACITY - n, 2)))
 
@@ -169,14 +175,14 @@ def test_merge_close_never_drops_start_or_end():
     two = np.array([[0.0, 0.0], [0.1, 0.0]])
     out, n = _run(_merge, two, CAPACITY, spacing)
     assert n == 2
-    np.testing.assert_array_equal(out[:2], two)
+    np.testing.assert_array_equal(out[:2], _f32(two))
 
 
 def test_merge_close_keeps_well_spaced_route():
     route = straight_route([0.0, 0.0], [50.0, 10.0], 5.0, PLANE)
     out, n = _run(_merge, route, CAPACITY, 5.0)
     assert n == route.shape[0]
-    np.testing.assert_array_equal(out[:n], route)
+    np.testing.assert_array_equal(out[:n], _f32(route))
 
 
 # ------------------------------------------------------------------ adapt_waypoints
@@ -184,7 +190,7 @@ def test_adapt_waypoints_jit_counts_within_capacity():
     rng = np.random.default_rng(0)
     for _ in range(5):
         n_pts = int(rng.integers(2, 30))
-        route = rng.uniform(0, 40, size=(n_pts, 2))
+        route = _f32(rng.uniform(0, 40, size=(n_pts, 2)))
         out, n = _run(_adapt, route, CAPACITY, float(rng.uniform(1.0, 6.0)))
         assert 2 <= n <= CAPACITY
         np.testing.assert_array_equal(out[0], route[0])
@@ -194,44 +200,54 @@ def test_adapt_waypoints_jit_counts_within_capacity():
 
 def test_adapt_waypoints_sphere():
     start, end = np.array([22.9709, 40.5197]), np.array([25.7227, 35.1508])
-    route = np.array([start, [23.5, 38.0], [23.51, 38.01], [25.0, 36.0], end])
-    out, n = _run(_adapt, route, BIG_CAPACITY, 5.0, SPHERE)
+    route = _f32([start, [23.5, 38.0], [23.51, 38.01], [25.0, 36.0], end])
+    out, n = _run(_adapt, route, CAPACITY, 5.0, SPHERE)
     used = out[:n]
-    np.testing.assert_array_equal(used[0], start)
-    np.testing.assert_array_equal(used[-1], end)
+    assert n > 50
+    np.testing.assert_array_equal(used[0], route[0])
+    np.testing.assert_array_equal(used[-1], route[-1])
+    # the point 0.8 nm after (23.5, 38.0) is merged away
+    assert np.min(np.hypot(*(used - route[2]).T)) > 1e-3
     legs = SPHERE.distance_np(used[:-1], used[1:])
     assert np.all(legs <= 2 * 5.0 * (1 + 1e-3))
     assert np.all(legs >= 0.5 * 5.0)
 
 
-polylines = st.lists(
-    st.tuples(st.floats(0.0, 20.0, allow_nan=False), st.floats(0.0, 20.0, allow_nan=False)),
-    min_size=2, max_size=15)
+# coordinates on a 1e-3 nm lattice (XLA on CPU flushes float32 subnormals to
+# zero); at most 7 legs of at most 14.2 nm split at L_d >= 1: fits CAPACITY
+_coord = st.integers(0, 10_000).map(lambda i: i / 1000.0)
+polylines = st.lists(st.tuples(_coord, _coord), min_size=2, max_size=8)
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(route=polylines, spacing=st.floats(1.0, 4.0))
+@given(route=polylines, spacing=st.floats(1.0, 3.0))
 def test_adapt_waypoints_property(route, spacing):
-    route = np.asarray(route, dtype=np.float64)
-    out, n = _run(_adapt, route, BIG_CAPACITY, spacing)
-    assert 2 <= n <= BIG_CAPACITY
+    route = _f32(route)
+    spacing = float(np.float32(spacing))
+    out, n = _run(_adapt, route, CAPACITY, spacing)
+    assert 2 <= n <= CAPACITY
     used = out[:n]
     np.testing.assert_array_equal(used[0], route[0])
     np.testing.assert_array_equal(used[-1], route[-1])
+    np.testing.assert_array_equal(out[n:], np.broadcast_to(route[-1], (CAPACITY - n, 2)))
     legs = _lengths(used)
-    assert np.all(legs <= 2 * spacing * (1 + 1e-9))
+    assert np.all(legs <= 2 * spacing * (1 + 1e-5))
     # every spacing except the one into the fixed end point is >= L_d / 2
     # (that last one: see test_adapt_waypoints_last_spacing_counterexample)
-    assert np.all(legs[:-1] >= spacing / 2 * (1 - 1e-9))
-    # the adapted route runs along the original polyline
+    assert np.all(legs[:-1] >= spacing / 2 * (1 - 1e-5))
+    # merging keeps a subsequence of the original waypoints, and splitting
+    # only adds points along the merged polyline
+    merged, m = _run(_merge, route, CAPACITY, spacing)
+    merged = merged[:m]
+    cursor = 0
+    for p in merged:  # greedy in-order match of each kept point to an original one
+        matches = np.flatnonzero(np.all(route[cursor:] == p, axis=1))
+        assert matches.size, (p, route)
+        cursor += int(matches[0]) + 1
     for p in used[:: max(1, n // 12)]:
-        assert _distance_to_polyline(p, route) < 1e-7
+        assert _distance_to_polyline(p, merged) < 1e-4
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "merge_close drops only the last kept interior point when it is within L_d/2 of the "
-    "end; the point kept before it can also be within L_d/2 of the end, leaving a spacing "
-    "below L_d/2 after adapt_waypoints"))
 def test_adapt_waypoints_last_spacing_counterexample():
     spacing = 1.0
     # kept: start, (0,0), (0.3,0.45) [0.54 from (0,0)]; (0.3,0.45) is 0.45 from the
@@ -240,3 +256,10 @@ def test_adapt_waypoints_last_spacing_counterexample():
     out, n = _run(_adapt, route, CAPACITY, spacing)
     legs = _lengths(out[:n])
     assert n == 2 or np.all(legs >= spacing / 2), legs
+
+
+def test_merge_close_under_x64():
+    points, count = pad_route(np.array([[0.0, 0.0], [0.2, 0.0], [5.0, 0.0]]), 8)
+    with jax.enable_x64(True):
+        out, n = merge_close(jnp.asarray(points), count, 2.0, PLANE)
+    assert int(n) == 2
