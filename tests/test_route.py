@@ -232,9 +232,10 @@ def test_adapt_waypoints_property(route, spacing):
     np.testing.assert_array_equal(out[n:], np.broadcast_to(route[-1], (CAPACITY - n, 2)))
     legs = _lengths(used)
     assert np.all(legs <= 2 * spacing * (1 + 1e-5))
-    # every spacing except the one into the fixed end point is >= L_d / 2
-    # (that last one: see test_adapt_waypoints_last_spacing_counterexample)
-    assert np.all(legs[:-1] >= spacing / 2 * (1 - 1e-5))
+    # every spacing is >= L_d / 2, the one into the fixed end point included,
+    # unless no interior waypoint is left (start and end alone may be close)
+    if n > 2:
+        assert np.all(legs >= spacing / 2 * (1 - 1e-5)), legs
     # merging keeps a subsequence of the original waypoints, and splitting
     # only adds points along the merged polyline
     merged, m = _run(_merge, route, CAPACITY, spacing)
@@ -248,18 +249,24 @@ def test_adapt_waypoints_property(route, spacing):
         assert _distance_to_polyline(p, merged) < 1e-4
 
 
-def test_adapt_waypoints_last_spacing_counterexample():
+def test_adapt_waypoints_last_spacing_regression():
+    """Regression: merge_close used to drop only the last kept interior point when
+    it was within L_d/2 of the end; the one kept before it could be too close too."""
     spacing = 1.0
-    # kept: start, (0,0), (0.3,0.45) [0.54 from (0,0)]; (0.3,0.45) is 0.45 from the
-    # end and is dropped, but then (0,0) is 0.35 from the end and stays.
+    # (0,0) and (0.3,0.45) are 0.54 apart, but 0.35 and 0.45 from the end: both go.
     route = np.array([[-1.0, 0.0], [0.0, 0.0], [0.3, 0.45], [0.35, 0.0]])
     out, n = _run(_adapt, route, CAPACITY, spacing)
     legs = _lengths(out[:n])
     assert n == 2 or np.all(legs >= spacing / 2), legs
+    np.testing.assert_array_equal(out[:n], _f32([[-1.0, 0.0], [0.35, 0.0]]))
 
 
 def test_merge_close_under_x64():
+    """Regression: the scan carry was int32 but jnp.arange gave int64 under x64."""
     points, count = pad_route(np.array([[0.0, 0.0], [0.2, 0.0], [5.0, 0.0]]), 8)
     with jax.enable_x64(True):
         out, n = merge_close(jnp.asarray(points), count, 2.0, PLANE)
-    assert int(n) == 2
+        assert int(n) == 2
+        np.testing.assert_array_equal(np.asarray(out)[:2], [[0.0, 0.0], [5.0, 0.0]])
+        out, n = adapt_waypoints(jnp.asarray(points), count, 2.0, PLANE)
+        assert int(n) == 4  # 5 nm > 2 L_d: split into ceil(5 / 2) = 3 pieces
