@@ -239,7 +239,7 @@ def make_case(name: str, **overrides) -> Case:
         def waves(gx, gy):
             box_x = 0.5 * (np.tanh((gx - 30.0) / 3.0) - np.tanh((gx - 70.0) / 3.0))
             north = 0.5 * (1.0 + np.tanh(gy / 2.0))
-            hs = 0.3 + 0.5 * box_x * north
+            hs = 0.4 + 0.6 * box_x * north
             return np.zeros_like(gx), hs
 
         from shapely.geometry import box
@@ -248,7 +248,7 @@ def make_case(name: str, **overrides) -> Case:
         problem = create_problem([0.0, 0.0], [100.0, 0.0], field=_grid_field(x, y, waves), alpha=0.5, speed=10.0,
                                  comfort_model="beam", obstacles=polygons, spacing=5.0)
         return Case(name, problem, n_waypoints=19, polygons=polygons,
-                    note="beam, alpha = 0.5, island [42,58]x[-18,6]; Hs 0.8 m north of it (x 30..70, y > 0), 0.3 m elsewhere, "
+                    note="beam, alpha = 0.5, island [42,58]x[-18,6]; Hs 1.0 m north of it (x 30..70, y > 0), 0.4 m elsewhere, "
                          "waves going north: the shorter north side is exposed, the longer south side sheltered")
     raise ValueError(f"unknown case {name!r}")
 
@@ -327,11 +327,13 @@ def round_clock():
     import shiproute_jax.solver as solver_module
 
     original = solver_module.tempering_round
-    stamps = {"first_start": None, "ends": []}
+    stamps = {"first_start": None, "starts": [], "ends": []}
 
     def wrapped(*args, **kwargs):
+        now = time.perf_counter()
         if stamps["first_start"] is None:
-            stamps["first_start"] = time.perf_counter()
+            stamps["first_start"] = now
+        stamps["starts"].append(now)
         out = original(*args, **kwargs)
         jax.block_until_ready(out)
         stamps["ends"].append(time.perf_counter())
@@ -373,6 +375,7 @@ def timed_solve(problem, seed=0, target=None, reference=None) -> dict:
     if t_target is None and target is not None and S <= target:
         t_target, round_hit = wall, "polish"
     rounds = max(len(diag.acceptance), 1)
+    durations = np.array(stamps["ends"]) - np.array(stamps["starts"])
     return {
         "seed": int(seed),
         "S": S,
@@ -387,6 +390,9 @@ def timed_solve(problem, seed=0, target=None, reference=None) -> dict:
         "compile_s": float(diag.compile_seconds),
         "kernel_s": float(diag.kernel_seconds),
         "rounds": rounds,
+        "round_s": durations.tolist(),  # per compiled round (round 0 includes its compilation)
+        "median_round_s": float(np.median(durations[1:])) if durations.size > 1 else None,
+        "setup_s": (stamps["first_start"] - t_call) if stamps["first_start"] is not None else None,
         "best_per_round": best_per_round.tolist(),
         "points": int(result.route.shape[0]),
         "family": result.best_family,

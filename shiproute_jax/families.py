@@ -7,26 +7,41 @@ This module builds them, each as the *shortest* route of its family.
 Shortest paths (:func:`visibility_shortest_path`)
     A reduced visibility graph: its nodes are A, B and the convex vertices of
     the obstacles (a shortest path bends only there); an edge joins two nodes
-    when it is *tangent* at each polygon end (both neighbours of the vertex on
-    one side of the line: a cheap vectorised NumPy filter) and the straight
-    segment does not meet the interior of any obstacle (shapely
-    ``relate_pattern(segment, part, "T********")`` against the parts of the
-    union that an STRtree finds near it). Paths may touch boundaries and run
-    along them. Dijkstra (``scipy.sparse.csgraph``) then gives the exact
-    shortest path. Segments are straight lines in the coordinates (on the
-    sphere: lon/lat, SPEC section 5); edge weights are Euclidean nm on the
-    plane, haversine nm (R = 3440.065) on the sphere.
+    when it is *tangent* at each polygon end (both ring neighbours of the
+    vertex on one side of the line) and the straight segment does not meet
+    the interior of any obstacle. Paths may touch boundaries and run along
+    them. Dijkstra (``scipy.sparse.csgraph``) then gives the shortest path.
+    Segments are straight lines in the coordinates (on the sphere: lon/lat,
+    SPEC section 5); edge weights are Euclidean nm on the plane, haversine nm
+    (R = 3440.065) on the sphere.
 
-    Cost: ``V`` nodes give ``V^2/2`` candidate pairs (NumPy, ``O(V^2)``
-    memory), of which the tangent ones (``E``) are checked with shapely at
-    ``O(log P + k * m)`` each (``k`` parts near the segment, ``m`` their
-    vertices); Dijkstra is ``O(E + V log V)``. Above ``max_nodes`` nodes the
-    obstacles are first simplified *conservatively* (see
-    :func:`_conservative_parts`): every simplified part covers the true one,
-    so a path that avoids the simplified parts avoids the true polygons;
-    channels narrower than about twice the tolerance may close (the route is
-    then longer than the true optimum, never infeasible). If that leaves no
-    path, the exact polygons are used instead.
+    The interior test is shapely's ``relate_pattern(segment, part,
+    "T********")`` (parts found by an STRtree), the definition of SPEC
+    section 5. For speed, the many vertex-to-vertex candidates are screened
+    first in NumPy: rejected at once when a sample point lies inside an
+    obstacle on both sides of the segment (``contains_xy``), else when they
+    properly cross a boundary edge (edges grouped in runs, matched by an
+    STRtree); a segment that passes exactly through a ring vertex goes to
+    shapely. Candidates with a free end (A, B) always go to shapely. Every
+    leg of a returned path is then checked with shapely (and against the
+    true polygons where the graph uses covers of them); a leg that fails
+    (possible only in floating-point ties) is removed and the search rerun.
+
+    Cost: ``V`` nodes give ``V^2/2`` candidate pairs (NumPy, done in blocks
+    of rows), about ``E`` of them tangent, each screened at ``O(log R + r)``
+    (``r`` runs of edges near it); Dijkstra is ``O(E + V log V)``. Above
+    ``max_nodes`` nodes the obstacles are first simplified *conservatively*
+    (:func:`_conservative_parts`): each polygon is simplified, grown by twice
+    the tolerance and simplified again, and kept only if it covers the
+    original (else grown more, else its convex hull); around A and B the
+    tolerance shrinks fourfold per ring down to the true geometry, so a port
+    close to the coast stays in open water. Since the covers contain the true
+    polygons, a path that avoids them avoids the truth; channels narrower
+    than a few tolerances may close (a route is then longer than the true
+    optimum, never infeasible). If that leaves no path, the fine zone round
+    the endpoints is widened, then the budget raised, then the exact polygons
+    used. On the shipped Aegean coastline (94 k vertices) this gives about
+    1000 nodes and takes about two seconds.
 
 Families (:func:`bypass_families`)
     The obstacles whose interior the segment AB meets are ordered along AB.
@@ -155,7 +170,7 @@ def _segment_geometries(a, b):
 
 
 class _Checker:
-    """Exact test "segment meets the interior of an obstacle", vectorised with an STRtree."""
+    """Exact test "segment meets the interior of an obstacle": shapely, near parts found by an STRtree."""
 
     def __init__(self, parts):
         self.parts = np.array(list(parts), dtype=object)
@@ -169,13 +184,90 @@ class _Checker:
         if self.tree is None or len(a) == 0:
             return bad
         segments = _segment_geometries(a, b)
-        for lo in range(0, len(segments), 200_000):  # bounded memory for the pair arrays
-            chunk = segments[lo : lo + 200_000]
+        for lo in range(0, len(segments), 100_000):  # bounded memory for the pair arrays
+            chunk = segments[lo : lo + 100_000]
             i, j = self.tree.query(chunk, predicate="intersects")
             if len(i):
                 hit = shapely.relate_pattern(chunk[i], self.parts[j], INTERIOR)
                 bad[lo + i[hit]] = True
         return bad
+
+
+class _EdgeTest:
+    """Fast NumPy screen of vertex-to-vertex segments against the parts' boundary edges.
+
+    For a segment whose ends are convex vertices it leaves tangentially (the
+    visibility graph's candidates), meeting an obstacle's interior means
+    crossing its boundary: a proper crossing of an edge (``blocked``), or a
+    pass through a ring vertex lying exactly on it (``doubtful``: the exact
+    shapely test decides). Edges are grouped in runs of ``run`` consecutive
+    edges whose bounding boxes an STRtree matches against the segments'.
+    """
+
+    def __init__(self, parts, run: int = 8):
+        starts, stops = [], []
+        for part in parts:
+            for ring in [part.exterior, *part.interiors]:
+                coords = np.asarray(ring.coords, dtype=float)
+                keep = np.any(coords[1:] != coords[:-1], axis=1)
+                starts.append(coords[:-1][keep])
+                stops.append(coords[1:][keep])
+        self.e0 = np.vstack(starts) if starts else np.zeros((0, 2))
+        self.e1 = np.vstack(stops) if stops else np.zeros((0, 2))
+        count = len(self.e0)
+        self.first = np.arange(0, count, run)
+        self.last = np.minimum(self.first + run, count)
+        if count:
+            lo = np.minimum.reduceat(np.minimum(self.e0, self.e1), self.first)
+            hi = np.maximum.reduceat(np.maximum(self.e0, self.e1), self.first)
+            self.tree = shapely.STRtree(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
+            self.corners = np.stack([lo, np.stack([lo[:, 0], hi[:, 1]], 1), hi, np.stack([hi[:, 0], lo[:, 1]], 1)], 1)
+            self.e0x, self.e0y = self.e0[:, 0].copy(), self.e0[:, 1].copy()
+        else:
+            self.tree = None
+
+    def screen(self, a, b, batch: int = 512):
+        """(blocked, doubtful) bool arrays for the segments a[k]-b[k].
+
+        Work is done a batch of segments at a time: small arrays are much
+        cheaper than large ones to allocate.
+        """
+        blocked = np.zeros(len(a), dtype=bool)
+        doubtful = np.zeros(len(a), dtype=bool)
+        if self.tree is None or len(a) == 0:
+            return blocked, doubtful
+        for lo in range(0, len(a), batch):
+            hi = min(len(a), lo + batch)
+            blocked[lo:hi], doubtful[lo:hi] = self._screen(a[lo:hi], b[lo:hi])
+        return blocked, doubtful & ~blocked
+
+    def _screen(self, a, b):
+        blocked = np.zeros(len(a), dtype=bool)
+        doubtful = np.zeros(len(a), dtype=bool)
+        segment, run = self.tree.query(_segment_geometries(a, b))
+        # Drop runs whose box lies wholly on one side of the segment's line.
+        d = (b - a)[segment]
+        rel = self.corners[run] - a[segment][:, None, :]
+        side = d[:, None, 0] * rel[..., 1] - d[:, None, 1] * rel[..., 0]
+        near = ~(np.all(side > 0, axis=1) | np.all(side < 0, axis=1))
+        segment, run = segment[near], run[near]
+        size = self.last[run] - self.first[run]
+        offsets = np.repeat(np.cumsum(size) - size, size)
+        edge = np.repeat(self.first[run], size) + (np.arange(int(size.sum())) - offsets)
+        seg = np.repeat(segment, size)
+        ax, ay, bx, by = a[seg, 0], a[seg, 1], b[seg, 0], b[seg, 1]
+        px, py, qx, qy = self.e0[edge, 0], self.e0[edge, 1], self.e1[edge, 0], self.e1[edge, 1]
+        dx, dy = bx - ax, by - ay
+        o1 = dx * (py - ay) - dy * (px - ax)
+        o2 = dx * (qy - ay) - dy * (qx - ax)
+        ex, ey = qx - px, qy - py
+        o3 = ex * (ay - py) - ey * (ax - px)
+        o4 = ex * (by - py) - ey * (bx - px)
+        blocked[seg[(o1 * o2 < 0) & (o3 * o4 < 0)]] = True
+        along = dx * (px - ax) + dy * (py - ay)
+        passes = (o1 == 0) & (along > 0) & (along < dx * dx + dy * dy)
+        doubtful[seg[passes]] = True
+        return blocked, doubtful
 
 
 def route_meets_obstacles(polyline, polygons) -> list[int]:
@@ -206,72 +298,116 @@ def crossed_obstacles(start, end, polygons) -> list[int]:
 class _Graph:
     """Reduced visibility graph over ``parts`` with nodes 0 = start, 1 = end.
 
-    ``edges`` (E, 2) node indices, ``weights`` (E,) nm, ``nodes`` (V, 2).
+    ``nodes`` (V, 2), ``edges`` (E, 2) node indices, ``weights`` (E,) nm.
+    Every leg of a path that :meth:`shortest` returns has passed the exact
+    shapely test; a leg the NumPy screen let through wrongly (only possible
+    in floating-point ties) is removed and the path searched again.
     """
 
-    def __init__(self, start, end, parts, geometry: str):
+    def __init__(self, start, end, parts, geometry: str, truth=None):
         self.geometry = geometry
         start = np.asarray(start, dtype=float)
         end = np.asarray(end, dtype=float)
         vertices, before, after = _convex_vertices(parts)
-        # A vertex at an endpoint is the endpoint itself (no tangent condition there).
         keep = ~(np.all(vertices == start, axis=1) | np.all(vertices == end, axis=1))
         vertices, before, after = vertices[keep], before[keep], after[keep]
-        vertices, unique = np.unique(vertices, axis=0, return_index=True)
-        before, after = before[unique], after[unique]
+        vertices, first, repeats = np.unique(vertices, axis=0, return_index=True, return_counts=True)
         self.nodes = np.vstack([start, end, vertices])
-        nan = np.full((2, 2), np.nan)
-        self.before = np.vstack([nan, before])
-        self.after = np.vstack([nan, after])
-        self.checker = _Checker(parts)
-        self.edges, self.weights = self._edges()
-
-    def _edges(self):
-        nodes, count = self.nodes, len(self.nodes)
-        # Ring neighbours relative to each node, and the tolerances of the tangent test.
-        to_before, to_after = self.before - nodes, self.after - nodes
-        free = np.isnan(to_before[:, 0])  # start and end: no tangent condition
+        # Ring neighbours relative to each node. Start, end and vertices shared by two rings are
+        # "free": no tangent test, and their segments go to the exact test.
+        to_before = np.vstack([np.zeros((2, 2)), before[first] - vertices])
+        to_after = np.vstack([np.zeros((2, 2)), after[first] - vertices])
+        free = np.concatenate([[True, True], repeats > 1])
         to_before[free] = 0.0
         to_after[free] = 0.0
-        reach_before, reach_after = np.hypot(*to_before.T), np.hypot(*to_after.T)
+        self.exact = _Checker(parts)
+        # Legs are also checked against the true polygons when ``parts`` only cover them (a cover
+        # built with floating-point overlays may miss the truth by a rounding error).
+        self.truth = None if truth is None or truth is parts else _Checker(truth)
+        self.land = MultiPolygon(list(parts)) if parts else MultiPolygon()
+        shapely.prepare(self.land)
+        self.edges, self.weights = self._edges(to_before, to_after, free, _EdgeTest(parts))
+        self.alive = np.ones(len(self.edges), dtype=bool)
+        self.verified = np.zeros(len(self.edges), dtype=bool)
+        self.lookup = {(int(u), int(v)): k for k, (u, v) in enumerate(self.edges)}
+
+    def _edges(self, to_before, to_after, free, screen):
+        nodes, count = self.nodes, len(self.nodes)
         rows = max(1, 1_000_000 // max(count, 1))  # pairs are built a block of rows at a time
         pairs = []
         for first in range(0, count, rows):
             i, j = np.nonzero(np.arange(first, min(count, first + rows))[:, None] < np.arange(count)[None, :])
             i += first
-            if count > 2:
-                d = nodes[j] - nodes[i]
-                length = np.hypot(d[:, 0], d[:, 1])
-                keep = _tangent(d, length, to_before[i], to_after[i], reach_before[i], reach_after[i])
-                keep &= _tangent(d, length, to_before[j], to_after[j], reach_before[j], reach_after[j])
-                i, j = i[keep], j[keep]
-            pairs.append((i, j))
+            d = nodes[j] - nodes[i]
+            keep = _tangent(d, to_before[i], to_after[i]) & _tangent(d, to_before[j], to_after[j])
+            pairs.append((i[keep], j[keep]))
         i = np.concatenate([p[0] for p in pairs])
         j = np.concatenate([p[1] for p in pairs])
-        clear = ~self.checker.blocked(nodes[i], nodes[j])
-        i, j = i[clear], j[clear]
+        loose = free[i] | free[j]
+        bad = np.zeros(len(i), dtype=bool)
+        bad[loose] = self.exact.blocked(nodes[i[loose]], nodes[j[loose]])
+        tight = np.flatnonzero(~loose)
+        deep = _deep_inside(self.land, nodes[i[tight]], nodes[j[tight]])
+        bad[tight[deep]] = True
+        tight = tight[~deep]
+        blocked, doubtful = screen.screen(nodes[i[tight]], nodes[j[tight]])
+        bad[tight[blocked]] = True
+        check = tight[doubtful]
+        bad[check] = self.exact.blocked(nodes[i[check]], nodes[j[check]])
+        i, j = i[~bad], j[~bad]
         weights = _leg_lengths(nodes[i], nodes[j], self.geometry)
-        positive = weights > 0  # csgraph treats explicit zeros as missing edges
-        weights = np.where(positive, weights, 1e-12)
-        return np.stack([i, j], axis=1), weights
+        weights = np.where(weights > 0, weights, 1e-12)  # csgraph reads explicit zeros as no edge
+        return np.stack([i, j], axis=1).reshape(-1, 2), weights
 
     def shortest(self, usable=None):
         """(length, node path) of the shortest start->end path over the usable edges, or (inf, None)."""
-        edges, weights = self.edges, self.weights
-        if usable is not None:
-            edges, weights = edges[usable], weights[usable]
         count = len(self.nodes)
-        matrix = csr_matrix((weights, (edges[:, 0], edges[:, 1])), shape=(count, count))
-        distance, previous = dijkstra(matrix, directed=False, indices=0, return_predecessors=True)
-        if not np.isfinite(distance[1]):
-            return math.inf, None
-        path = [1]
-        while path[-1] != 0:
-            path.append(int(previous[path[-1]]))
-        return float(distance[1]), path[::-1]
+        while True:
+            mask = self.alive if usable is None else self.alive & usable
+            edges, weights = self.edges[mask], self.weights[mask]
+            matrix = csr_matrix((weights, (edges[:, 0], edges[:, 1])), shape=(count, count))
+            distance, previous = dijkstra(matrix, directed=False, indices=0, return_predecessors=True)
+            if not np.isfinite(distance[1]):
+                return math.inf, None
+            path = [1]
+            while path[-1] != 0:
+                path.append(int(previous[path[-1]]))
+            path = path[::-1]
+            legs = np.array([self.lookup[(min(u, v), max(u, v))] for u, v in zip(path[:-1], path[1:])])
+            fresh = legs[~self.verified[legs]]
+            if len(fresh):
+                a, b = self.nodes[self.edges[fresh, 0]], self.nodes[self.edges[fresh, 1]]
+                bad = self.exact.blocked(a, b)
+                if self.truth is not None:
+                    bad |= self.truth.blocked(a, b)
+                self.verified[fresh] = True
+                self.alive[fresh[bad]] = False
+                if np.any(bad):
+                    continue
+            return float(distance[1]), path
 
     def polyline(self, path):
         return self.nodes[np.asarray(path)].copy()
+
+
+def _deep_inside(land, a, b, samples: int = 4):
+    """True for segments with a sample point inside ``land`` on both sides (a quick, sure rejection).
+
+    Each sample point is tested a hair to either side of the segment, so a
+    segment that runs along a boundary is never rejected here.
+    """
+    if len(a) == 0:
+        return np.zeros(0, dtype=bool)
+    d = b - a
+    normal = np.stack([-d[:, 1], d[:, 0]], axis=1)
+    hair = 1e-9 + 64 * np.finfo(float).eps * np.max(np.abs(a)) / np.maximum(np.hypot(*d.T), 1e-300)
+    fractions = (np.arange(samples) + 0.5) / samples
+    points = a[:, None, :] + fractions[None, :, None] * d[:, None, :]
+    result = np.ones((len(a), samples), dtype=bool)
+    for sign in (1.0, -1.0):
+        shifted = points + sign * (hair[:, None] * normal)[:, None, :]
+        result &= shapely.contains_xy(land, shifted[..., 0].ravel(), shifted[..., 1].ravel()).reshape(len(a), samples)
+    return result.any(axis=1)
 
 
 def _convex_vertices(parts):
@@ -301,21 +437,15 @@ def _convex_vertices(parts):
     return np.vstack(vertices), np.vstack(before), np.vstack(after)
 
 
-def _tangent(d, length, to_before, to_after, reach_before, reach_after):
+def _tangent(d, to_before, to_after):
     """True where the line along ``d`` through a vertex leaves both its ring neighbours on one side.
 
-    ``to_before``/``to_after`` are the neighbours relative to the vertex (zero
-    for start and end, which always pass). Permissive within a relative
-    tolerance: the exact shapely test decides doubtful pairs.
+    ``to_before``/``to_after`` are the neighbours relative to the vertex
+    (zero for free nodes, which always pass). A neighbour on the line passes.
     """
     cross_before = d[:, 0] * to_before[:, 1] - d[:, 1] * to_before[:, 0]
     cross_after = d[:, 0] * to_after[:, 1] - d[:, 1] * to_after[:, 0]
-    tol = 1e-9 * length
-    tol_before, tol_after = tol * reach_before, tol * reach_after
-    opposite = ((cross_before > tol_before) & (cross_after < -tol_after)) | (
-        (cross_before < -tol_before) & (cross_after > tol_after)
-    )
-    return ~opposite
+    return ~(((cross_before > 0) & (cross_after < 0)) | ((cross_before < 0) & (cross_after > 0)))
 
 
 # ---------------------------------------------------------------------------
@@ -326,49 +456,116 @@ def _node_count(parts) -> int:
     return len(_convex_vertices(parts)[0]) + 2
 
 
-def _covering_simplification(part, tol):
-    """A polygon with fewer vertices that covers ``part`` (outward buffer, then simplify)."""
-    for grow in (1.0, 2.0, 4.0):
-        candidate = part.buffer(grow * tol, quad_segs=2).simplify(tol, preserve_topology=True)
-        candidate = candidate if candidate.is_valid else candidate.buffer(0)
-        if not candidate.is_empty and candidate.covers(part):
-            return candidate
-    return part.convex_hull
+def _covering_pieces(geometry, tol) -> list:
+    """Polygons with fewer vertices that together cover ``geometry`` (outward buffer, then simplify)."""
+    out = []
+    for part in _polygon_parts(geometry):
+        if len(part.exterior.coords) <= 9 and not part.interiors:
+            out.append(part)
+            continue
+        coarse = part.simplify(tol, preserve_topology=True)  # within about tol of the part
+        for grow in (2.0, 4.0):
+            candidate = coarse.buffer(grow * tol, quad_segs=2).simplify(tol, preserve_topology=True)
+            candidate = candidate if candidate.is_valid else candidate.buffer(0)
+            if not candidate.is_empty and candidate.covers(part):
+                out.append(candidate)
+                break
+        else:
+            out.append(part.convex_hull)
+    return out
 
 
-def _conservative_parts(parts, start, end, max_nodes):
-    """Parts simplified until at most ``max_nodes`` nodes, each covering the true geometry.
+def _disk(point, radius):
+    return Point(point).buffer(radius, quad_segs=4)
 
-    Near ``start`` and ``end`` (within a few tolerances) the true geometry is
-    put back, so a port close to the coast is not swallowed by the growth.
+
+def _multiscale_cover(union, parts, tol, points, extent, zoom=4.0):
+    """A cover of ``union``: simplified at ``tol``, and ever finer towards ``points``.
+
+    Around each point, disk ``D_k`` (radius ``4 zoom t_k``) holds the geometry
+    simplified at ``t_k = tol / 4^k``, down to the true geometry once
+    ``t_k`` is below an eighth of the point's distance to it; so a port
+    near the coast is never swallowed by the growth. Each piece covers the
+    true geometry where it is used, so the whole covers it.
+    """
+    cover = shapely.union_all([piece for part in parts for piece in _covering_pieces(part, tol)])
+    for point in points:
+        where = Point(point)
+        if cover.distance(where) > zoom * tol:
+            continue  # the point is well clear already
+        distance = union.distance(where)
+        floor = distance / 8 if distance > 0 else 1e-7 * extent
+        radius, t = zoom * tol, tol / 4
+        cover = cover.difference(_disk(point, radius))
+        while True:
+            disk = _disk(point, radius)
+            if t <= floor or radius <= 1e-9 * extent:
+                cover = cover.union(union.intersection(disk))
+                break
+            inner = _disk(point, zoom * t)
+            local = union.intersection(box(*Point(point).buffer(radius + 4 * t).bounds))
+            pieces = shapely.union_all(_covering_pieces(local, t))
+            cover = cover.union(pieces.intersection(disk.difference(inner)))
+            radius, t = zoom * t, t / 4
+    return cover
+
+
+def _conservative_parts(parts, start, end, max_nodes, zoom=4.0):
+    """Parts with at most ``max_nodes`` nodes (where possible) that cover the true geometry.
+
+    Returns ``(parts, simplified)``; the input comes back untouched when it is small enough.
     """
     if _node_count(parts) <= max_nodes:
         return parts, False
     union = shapely.union_all(parts)
     minx, miny, maxx, maxy = union.bounds
-    tol = max(maxx - minx, maxy - miny, 1e-9) * 1e-4
-    simplified = parts
-    for _ in range(40):
-        pieces = [_covering_simplification(p, tol) if len(p.exterior.coords) > 8 else p for p in parts]
-        merged = shapely.union_all(pieces)
-        for point in (start, end):
-            disk = Point(point).buffer(6 * tol, quad_segs=4)
-            if merged.intersects(disk):
-                merged = shapely.union_all([merged.difference(disk), union.intersection(disk)])
-        simplified = _polygon_parts(merged)
-        if _node_count(simplified) <= max_nodes:
+    extent = max(maxx - minx, maxy - miny, 1e-9)
+    perimeter = float(sum(p.length for p in parts))
+    tol = max(perimeter / (10.0 * max_nodes), 1e-6 * extent)
+    reduced = parts
+    for _ in range(12):
+        reduced = _polygon_parts(_multiscale_cover(union, parts, tol, (start, end), extent, zoom))
+        count = _node_count(reduced)
+        if count <= max_nodes:
             break
-        tol *= 2.0
-    return simplified, True
+        tol *= min(8.0, max(1.2, 1.05 * (count / max_nodes) ** 1.25))
+    return reduced, True
 
 
-def _build_graph(start, end, parts, geometry, max_nodes):
-    """The visibility graph, on conservatively simplified parts when there are too many nodes."""
-    reduced, simplified = _conservative_parts(parts, start, end, max_nodes)
-    graph = _Graph(start, end, reduced, geometry)
-    if simplified and not np.isfinite(graph.shortest()[0]):
-        graph = _Graph(start, end, parts, geometry)  # the growth closed every passage: be exact
+def _build_graph(start, end, parts, geometry, max_nodes, truth=None):
+    """The visibility graph, on conservatively simplified parts when there are too many nodes.
+
+    If the simplified parts leave no path (a passage narrower than the
+    tolerance closed), the fine zone around the endpoints is widened, then
+    the node budget raised fourfold, twice; the exact parts are used once the
+    budget covers them. ``truth`` (default ``parts``) are the polygons every
+    returned leg is checked against, exactly.
+    """
+    truth = parts if truth is None else truth
+    total, budget = _node_count(parts), max(int(max_nodes), 16)
+    graph = None
+    for budget, zoom in ((budget, 16.0), (budget, 64.0), (4 * budget, 64.0), (16 * budget, 64.0)):
+        if budget >= total:
+            graph = _Graph(start, end, parts, geometry, truth=truth)
+            graph.simplified = False
+            return graph
+        reduced, _ = _conservative_parts(parts, start, end, budget, zoom)
+        graph = _Graph(start, end, reduced, geometry, truth=truth)
+        graph.simplified = True
+        if np.isfinite(graph.shortest()[0]):
+            return graph
     return graph
+
+
+def _no_route(start, end, graph):
+    note = (
+        f" among the simplified obstacles ({len(graph.nodes)} nodes; a larger max_nodes may find one)"
+        if getattr(graph, "simplified", False)
+        else ""
+    )
+    return ShiprouteError(
+        f"no obstacle-free route from {tuple(float(v) for v in start)} to {tuple(float(v) for v in end)}{note}"
+    )
 
 
 def _check_endpoints(start, end, union):
@@ -398,9 +595,7 @@ def visibility_shortest_path(start, end, polygons, geometry: str = "plane", max_
     graph = _build_graph(start, end, _polygon_parts(union), geometry, max_nodes)
     length, path = graph.shortest()
     if path is None:
-        raise ShiprouteError(
-            f"no obstacle-free route from {tuple(float(v) for v in start)} to {tuple(float(v) for v in end)}"
-        )
+        raise _no_route(start, end, graph)
     return graph.polyline(path), length
 
 
@@ -432,10 +627,8 @@ def _segments_meet(p0, p1, q0, q1):
 
 def _interior_point_on(segment, polygon):
     """A point of ``segment`` in the interior of ``polygon`` (the middle of its longest such piece)."""
-    pieces = sorted(
-        (g for g in getattr(segment.intersection(polygon), "geoms", [segment.intersection(polygon)]) if g.length > 0),
-        key=lambda g: -g.length,
-    )
+    common = segment.intersection(polygon)
+    pieces = sorted((g for g in getattr(common, "geoms", [common]) if g.length > 0), key=lambda g: -g.length)
     for piece in pieces:
         for fraction in (0.5, 0.25, 0.75, 0.1, 0.9, 0.4, 0.6):
             point = piece.interpolate(fraction, normalized=True)
@@ -507,7 +700,8 @@ class _FamilySearch:
         counter = itertools.count()
         heap = [(0.0, next(counter), tuple(sorted(root.items())), False)]
         found = []
-        while heap and len(found) < limit:
+        cap = self.evaluations + 20 * (limit + 1) * (self.n + 1)  # a guard; never reached in practice
+        while heap and len(found) < limit and self.evaluations < cap:
             bound, _, fixed, evaluated = heapq.heappop(heap)
             length, path = self.solve(fixed)
             if path is None:
@@ -551,7 +745,7 @@ def bypass_families(problem_like, max_families: int = 64, max_nodes: int = DEFAU
     end = np.asarray(problem_like.end, dtype=float).reshape(2)
     geometry = getattr(problem_like, "geometry", "plane")
     _leg_lengths(start, end, geometry)
-    polys = list(problem_like.obstacles or ())
+    polys = [p if p.is_valid else p.buffer(0) for p in (problem_like.obstacles or ())]
     crossed = crossed_obstacles(start, end, polys)
     if not crossed:
         return [("direct", np.array([start, end]))]
@@ -560,7 +754,8 @@ def bypass_families(problem_like, max_families: int = 64, max_nodes: int = DEFAU
     _check_endpoints(start, end, union)
 
     blockers, island = _classify(polys, start, end)
-    graph = _build_graph(start, end, _polygon_parts(shapely.union_all(blockers)), geometry, max_nodes)
+    truth = _polygon_parts(union)
+    graph = _build_graph(start, end, _polygon_parts(shapely.union_all(blockers)), geometry, max_nodes, truth)
 
     segment = LineString([start, end])
     direction = end - start
@@ -575,7 +770,7 @@ def bypass_families(problem_like, max_families: int = 64, max_nodes: int = DEFAU
     if not bases:
         length, path = graph.shortest()
         if path is None:
-            raise ShiprouteError(f"no obstacle-free route from {tuple(start)} to {tuple(end)}")
+            raise _no_route(start, end, graph)
         return [("shortest", graph.polyline(path))]
     along = [float(np.dot(b - start, direction)) for b in bases]
     order = np.argsort(along, kind="stable")
@@ -588,7 +783,7 @@ def bypass_families(problem_like, max_families: int = 64, max_nodes: int = DEFAU
     search = _FamilySearch(graph, bases, _perpendicular(start, end, geometry), reach)
     found = search.best({}, max_families)
     if not found:
-        raise ShiprouteError(f"no obstacle-free route from {tuple(start)} to {tuple(end)}")
+        raise _no_route(start, end, graph)
     chosen = found
     if len(found) == max_families:
         # Not exhaustive: also find the best family for each single side choice.
@@ -620,6 +815,6 @@ def bypass_families(problem_like, max_families: int = 64, max_nodes: int = DEFAU
         name = "-".join(f"{family[p]}{labels[p]}" for p in range(search.n))
         out.append((route_length_nm(polyline, geometry), name, polyline))
     if not out:
-        raise ShiprouteError(f"no obstacle-free route from {tuple(start)} to {tuple(end)}")
+        raise _no_route(start, end, graph)
     out.sort(key=lambda item: item[0])  # stable: ties keep the search's order
     return [(name, polyline) for _, name, polyline in out]

@@ -42,6 +42,7 @@ class LandRaster(NamedTuple):
     metric: np.ndarray
     ports: np.ndarray
     port_radius_nm: np.ndarray
+    weight: np.ndarray = np.array(0.0)
 
 
 def empty_land() -> LandRaster:
@@ -70,6 +71,31 @@ def _bilinear(land: LandRaster, points):
     bottom = grid[iy, ix] + tx * (grid[iy, ix + 1] - grid[iy, ix])
     top = grid[iy + 1, ix] + tx * (grid[iy + 1, ix + 1] - grid[iy + 1, ix])
     return bottom + ty * (top - bottom)
+
+
+def segments_shortfall(a, b, land: LandRaster):
+    """For segments ``a[..., 2] -> b[..., 2]``: nm by which the probes miss provable clearance.
+
+    Zero exactly when the segment is provably clear of land. The kernel adds
+    ``weight`` times this to the energy instead of rejecting outright, so a
+    route that starts too close to the coast for the raster (an initial
+    family hugging an island) is pushed out to water it can vouch for.
+    """
+    fractions = jnp.linspace(0.0, 1.0, PROBES_PER_SEGMENT)
+    probes = a[..., None, :] + fractions[:, None] * (b - a)[..., None, :]
+    step = (b - a) * land.metric / (PROBES_PER_SEGMENT - 1)
+    half_gap = 0.5 * jnp.sqrt(jnp.sum(step * step, axis=-1))
+    offsets = (probes[..., None, :] - land.ports) * land.metric
+    near_port = jnp.any(jnp.sum(offsets * offsets, axis=-1) < land.port_radius_nm**2, axis=-1)
+    margin = _bilinear(land, probes) - half_gap[..., None] - land.error_nm
+    return jnp.sum(jnp.where(near_port, 0.0, jnp.maximum(-margin, 0.0)), axis=-1)
+
+
+def route_shortfall(points, count, land: LandRaster):
+    """Summed shortfall (nm) of the real segments of a padded route."""
+    shortfall = segments_shortfall(points[:-1], points[1:], land)
+    real = jnp.arange(points.shape[0] - 1) < count - 1
+    return jnp.sum(jnp.where(real, shortfall, 0.0))
 
 
 def segments_clear(a, b, land: LandRaster, geometry):

@@ -29,7 +29,7 @@ from .cost import (
     sample_response,
 )
 from .field import Field
-from .land import LandRaster, route_clear, segments_clear
+from .land import LandRaster, route_shortfall, segments_shortfall
 
 
 class Chain(NamedTuple):
@@ -38,7 +38,8 @@ class Chain(NamedTuple):
     points: jax.Array  # (n, 2)
     count: jax.Array  # () int
     evaluation: RouteEvaluation
-    energy: jax.Array  # () exact S, +inf when infeasible
+    energy: jax.Array  # () exact S plus the land penalty, +inf outside the field
+    feasible: jax.Array  # () bool: inside the field and provably clear of land
 
 
 class Context(NamedTuple):
@@ -49,14 +50,11 @@ class Context(NamedTuple):
     land: LandRaster
 
 
-def feasible_energy(evaluation: RouteEvaluation, clear):
-    return jnp.where(evaluation.inside & clear, evaluation.S, jnp.inf)
-
-
 def make_chain(points, count, context: Context, model: CostModel, has_land: bool) -> Chain:
     evaluation = evaluate_route(points, count, context.params, context.field, model)
-    clear = route_clear(points, count, context.land, model.geometry) if has_land else True
-    return Chain(points, count, evaluation, feasible_energy(evaluation, clear))
+    shortfall = route_shortfall(points, count, context.land) if has_land else jnp.zeros((), evaluation.S.dtype)
+    energy = jnp.where(evaluation.inside, evaluation.S + context.land.weight * shortfall, jnp.inf)
+    return Chain(points, count, evaluation, energy, evaluation.inside & (shortfall <= 0))
 
 
 def metropolis(key, delta, temperature):
@@ -127,11 +125,12 @@ def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction,
         shift = hours_in + hours_out - old_hours_in - old_hours_out
         time_correction = (1 - alpha) * shift * later_than
     delta = new_cost - old_cost + time_correction
-    ok = inside
     if has_land:
-        ok = ok & segments_clear(before, proposal, context.land, model.geometry)
-        ok = ok & segments_clear(proposal, after, context.land, model.geometry)
-    delta = jnp.where(ok, delta, jnp.inf)
+        land = context.land
+        new_short = segments_shortfall(before, proposal, land) + segments_shortfall(proposal, after, land)
+        old_short = segments_shortfall(before, points, land) + segments_shortfall(points, after, land)
+        delta = delta + land.weight * (new_short - old_short)
+    delta = jnp.where(inside, delta, jnp.inf)
     accept = movable & metropolis(key_acc, delta, temperature)
     new_points = jnp.where(accept[:, None], proposal, points)
     new_chain = make_chain(new_points, chain.count, context, model, has_land)

@@ -150,3 +150,25 @@ def segment_crossings(problem, route) -> list[int]:
 def route_clear_exact(problem, route) -> bool:
     """True when no segment of ``route`` meets the interior of any (grown) obstacle."""
     return not segment_crossings(problem, route)
+
+
+def covering_obstacles(problem, max_vertices: int = 1500) -> tuple:
+    """Fewer-vertex polygons that cover the obstacles, for planning initial routes.
+
+    A real coastline has tens of thousands of vertices; a visibility graph on
+    it is slow. Each polygon is grown by a tolerance and simplified by it, so
+    the result covers the original and a route that avoids it avoids the
+    true coast. Near the ports, where the snapped start and end sit just off
+    the coast, the exact polygons are kept so the ports stay outside.
+    """
+    polygons = list(problem.obstacles)
+    if sum(len(p.exterior.coords) for p in polygons) <= max_vertices:
+        return tuple(polygons)
+    sx, _ = _local_frame(problem.geometry, float(np.mean([problem.start[1], problem.end[1]])))
+    tolerance = 0.004 * problem.straight_length_nm / (60.0 if problem.geometry == "sphere" else 1.0)
+    grown = shapely.union_all([p.buffer(tolerance, quad_segs=2).simplify(tolerance) for p in polygons])
+    ports = shapely.union_all([Point(problem.start).buffer(3 * tolerance), Point(problem.end).buffer(3 * tolerance)])
+    exact = shapely.union_all(polygons).intersection(ports)
+    covering = grown.difference(ports).union(exact)
+    parts = list(getattr(covering, "geoms", [covering]))
+    return tuple(p for p in parts if p.geom_type == "Polygon" and not p.is_empty)

@@ -76,7 +76,7 @@ def polish_route(points, count, context: Context, model: CostModel, has_land: bo
     (offsets, _), _ = jax.lax.scan(step, (offsets, optimiser.init(offsets)), None, length=steps)
     offsets = jnp.where(jnp.isfinite(offsets), offsets, 0.0)
     polished = make_chain(route_of(offsets), count, context, model, has_land)
-    improved = polished.energy < start.energy
+    improved = polished.feasible & (polished.energy < jnp.where(start.feasible, start.energy, jnp.inf))
     chain = jax.tree_util.tree_map(lambda new, old: jnp.where(improved, new, old), polished, start)
     return chain.points, chain
 

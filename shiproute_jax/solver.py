@@ -207,8 +207,13 @@ def default_families(problem: Problem) -> list[tuple[str, np.ndarray]]:
         return list(problem.families)
     if problem.obstacles:
         from .families import bypass_families
+        from .obstacles import covering_obstacles, route_clear_exact
 
-        return bypass_families(problem)
+        planning = problem.replace(obstacles=covering_obstacles(problem))
+        families = [(name, line) for name, line in bypass_families(planning) if route_clear_exact(problem, line)]
+        if families:
+            return families
+        raise InfeasibleProblemError(f"{problem.source}: no obstacle-free initial route from start to end was found")
     return [("direct", np.array([problem.start, problem.end]))]
 
 
@@ -292,6 +297,14 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         + (1 - params.alpha.repeat(R)) * np.abs(np.asarray(ev.leg_comfort[:, 0])).sum(-1)
     )
     scale = np.maximum(scale, 1e-6 * np.maximum(np.asarray(ev.T[:, 0]), 1e-6))
+    if has_land:
+        # A shortfall of one nm of provable clearance costs as much as ten
+        # times a whole route's cost scale per waypoint spacing.
+        weight = jnp.asarray(10.0 * float(scale.max()) / spacing, jnp.float32)
+        land = land._replace(weight=placement.everywhere(weight))
+        context = context._replace(land=land)
+        chains = build_chains(group_points, group_counts, jnp.float32(spacing), context, model, has_land)
+        state = placement.by_group(init_state(group_keys, chains))
     relative = np.geomspace(opt.t_cold, opt.t_hot, K) if K > 1 else np.array([opt.t_cold])
     temperature = scale[:, None] * relative[None, :]
     step_nm = spacing * np.clip(0.5 * np.sqrt(relative / opt.t_hot), 1e-3, 0.5)[None, :].repeat(G, 0)
@@ -352,7 +365,7 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     energies = best_energy[np.arange(P), pick]
     if opt.polish and opt.polish_steps > 0:
         tp = time.perf_counter()
-        problem_context = Context(params=jax.tree_util.tree_map(jnp.asarray, params), field=field, land=land)
+        problem_context = Context(params=jax.tree_util.tree_map(jnp.asarray, params), field=field, land=context.land)
         polished, chains = polish_routes(
             jnp.asarray(best_points, jnp.float32), jnp.asarray(best_counts), problem_context, model, has_land, opt.polish_steps
         )
@@ -412,7 +425,9 @@ def solve(problem: Problem, seed: int | None = None, progress: bool = False) -> 
     family_rows = []
     candidates = []
     for (name, _), cost, start_cost in zip(families, evaluated, fallback):
-        chosen = cost if cost.feasible else start_cost
+        # The kernel's land test is conservative, so an initial route hugging
+        # a coast may beat what the annealer could vouch for: keep the better.
+        chosen = min((c for c in (cost, start_cost)), key=lambda c: (not c.feasible, c.S))
         family_rows.append({"name": name, "S": chosen.S, "feasible": chosen.feasible, "initial_S": start_cost.S})
         candidates.append(chosen)
     order = sorted(range(len(candidates)), key=lambda i: (not candidates[i].feasible, candidates[i].S))

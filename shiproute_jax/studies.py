@@ -71,9 +71,9 @@ def _study(problem: Problem, alphas, departures, seed, progress) -> Study:
             best = None
             for r, (name, _) in enumerate(families):
                 p = (r * n_alpha + a) * n_dep + d
-                cost = evaluate_exact(problem, outcome.points[p], alpha=alpha, departure_offset=departure)
-                if not cost.feasible:
-                    cost = evaluate_exact(problem, initial[r], alpha=alpha, departure_offset=departure)
+                annealed = evaluate_exact(problem, outcome.points[p], alpha=alpha, departure_offset=departure)
+                start = evaluate_exact(problem, initial[r], alpha=alpha, departure_offset=departure)
+                cost = min((annealed, start), key=lambda c: (not c.feasible, c.S))
                 key = (not cost.feasible, cost.S)
                 if best is None or key < best[0]:
                     best = (key, cost, name)

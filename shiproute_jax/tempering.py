@@ -208,7 +208,7 @@ def _step(carry, inputs, schedule: Schedule, context: Context, config: Tempering
     )
     last_extreme, trips = _update_trips(level, state.last_extreme, state.round_trips, K)
 
-    better = chains.energy < state.best_energy
+    better = chains.feasible & (chains.energy < state.best_energy)
     state = TemperingState(
         chains=chains,
         chain_keys=chain_keys[:, :, 0],
@@ -287,7 +287,7 @@ def init_state(group_keys, chains: Chain) -> TemperingState:
         level=level,
         best_points=chains.points,
         best_count=chains.count,
-        best_energy=chains.energy,
+        best_energy=jnp.where(chains.feasible, chains.energy, jnp.inf),
         last_extreme=jnp.where(level == 0, 0, -1),
         round_trips=jnp.zeros((G, K), jnp.int32),
     )
@@ -295,7 +295,7 @@ def init_state(group_keys, chains: Chain) -> TemperingState:
 
 def replace_chains(state: TemperingState, chains: Chain) -> TemperingState:
     """Swap in re-adapted chains, keeping each slot's best route so far."""
-    better = chains.energy < state.best_energy
+    better = chains.feasible & (chains.energy < state.best_energy)
     return state._replace(
         chains=chains,
         best_points=jnp.where(better[..., None, None], chains.points, state.best_points),

@@ -274,3 +274,23 @@ def test_sphere_smoke_near_37n_25e():
     path, length = visibility_shortest_path(start, end, islands, geometry="sphere")
     assert feasible(path, islands) and length == pytest.approx(lengths[0])
     assert route_meets_obstacles(path, islands) == []
+
+
+def test_concave_island_is_passed_along_its_hull():
+    # A C-shaped island opening north, crossed by the direct line; A and B outside its hull.
+    island = box(-3, -2, 3, 2).difference(box(-2, -1, 2, 3))
+    start, end = (-10.0, 0.5), (10.0, 0.5)
+    prob = problem(start, end, [island])
+    families = bypass_families(prob)
+    lengths = check_families(prob, families)
+    assert [name for name, _ in families] == ["L0", "R0"]
+    assert lengths[0] == pytest.approx(2 * math.hypot(7, 1.5) + 6)  # over the arm tips
+    assert lengths[1] == pytest.approx(2 * math.hypot(7, 2.5) + 6)  # under the base
+    _, shortest = visibility_shortest_path(start, end, [island])
+    assert shortest == pytest.approx(lengths[0])
+
+
+def test_route_meets_obstacles_reports_legs():
+    square = box(-1, -1, 1, 1)
+    assert route_meets_obstacles([(-5, 0), (5, 0), (5, 5)], [square]) == [0]
+    assert route_meets_obstacles([(-5, 1), (5, 1)], [square]) == []  # along the edge: touching only
