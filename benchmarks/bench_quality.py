@@ -26,7 +26,10 @@ is the end of the first tempering round whose best kernel energy is within
 target (a timestamp after each compiled round), or the whole call if only
 the final polish reaches it. Its S is re-evaluated with the reference cost.
 The baselines evaluate ``route_cost`` of the same ReferenceProblem, stop at
-target_S = 1.003 S_opt or the time limit.
+target_S = 1.003 S_opt or the time limit (no evaluation budget). paper_sa
+cools over its whole budget, so it runs twice: cooling over the time limit
+(as the others are limited) and cooling over 20000 evaluations (its default
+budget, after which it stops).
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ from benchmarks.common import (  # noqa: E402
 
 TARGET = 1.003
 ALL_CASES = ("beam", "inverted", "islands", "sheltered")
+SA_SCHEDULE = 20000  # paper_sa's default budget: a variant that cools over it instead of over the time limit
 QUICK_OPTIMISER = {"rounds": 2, "steps_per_round": 10, "polish_steps": 10}
 
 
@@ -114,12 +118,14 @@ def run_case(name, args, seeds):
                  "kernel_gap": abs(run["S"] - run["S_reference"]) / abs(run["S_reference"])}
         records.append(("project (solve, defaults)" + (" [quick: 2 short rounds]" if args.quick else ""), run["seed"],
                         run["S_reference"], run["wall_s"], run["time_to_target_s"], run["evaluations"], extra))
-    for baseline in BASELINE_NAMES:
+    variants = [(b, b, None) for b in BASELINE_NAMES]
+    variants.insert(1, ("paper_sa", f"paper_sa (cooling over {SA_SCHEDULE} evaluations)", SA_SCHEDULE))
+    for baseline, label, budget in variants:
         for seed in seeds:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                res = run_baseline(baseline, case, seed, args.time_limit, target_S=target)
-            records.append((baseline, seed, res["S"], res["wall_seconds"], res["time_to_target_s"], res["evaluations"],
+                res = run_baseline(baseline, case, seed, args.time_limit, target_S=target, max_evaluations=budget)
+            records.append((label, seed, res["S"], res["wall_seconds"], res["time_to_target_s"], res["evaluations"],
                             {"stop": res["stop_reason"]}))
     finite = [r[2] for r in records if np.isfinite(r[2])]
     if name == "sheltered" and finite and min(finite) < S_opt:

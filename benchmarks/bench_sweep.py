@@ -10,8 +10,10 @@ that c* = sqrt(alpha / (u (1-alpha) |z|^2)) is evenly spread over
 largest one's. Every alpha has the closed form S* of SPEC section 4.
 
 The NumPy baseline: `paper_sa` (the paper's serial SA on the reference cost,
-19 interior waypoints) run once per alpha of the largest study until it
-reaches target 1.003 S* or the per-alpha time limit; a study's NumPy total is
+19 interior waypoints, its default schedule: cooling over 20000 evaluations)
+run once per alpha of the largest study until it reaches target 1.003 S*, the
+evaluation budget or the per-alpha time limit (a schedule tied to the time
+limit would make it reach the target later the longer the limit); a study's NumPy total is
 the sum over its alphas. Speed-up = NumPy total wall / project cold CLI wall.
 """
 
@@ -86,8 +88,11 @@ def main(argv=None):
     parser.add_argument("--sizes", default=None, help="study sizes (default 16,64; quick: 4)")
     parser.add_argument("--time-limit", type=float, default=None, help="paper_sa limit per alpha, s (default 10; quick 2)")
     parser.add_argument("--seed", type=int, default=0, help="paper_sa seed (the CLI uses the scenario's seed)")
+    parser.add_argument("--sa-evaluations", type=int, default=20000,
+                        help="paper_sa's evaluation budget, over which it cools (its default 20000); 0 = cool over the time limit")
     args = parser.parse_args(argv)
     sizes = sorted(int(s) for s in (args.sizes or ("4" if args.quick else "16,64")).split(","))
+    args.sa_evaluations = args.sa_evaluations or None
     limit = args.time_limit if args.time_limit is not None else (2.0 if args.quick else 10.0)
     t_start = time.perf_counter()
     machine = machine_line()
@@ -112,7 +117,7 @@ def main(argv=None):
     for a in full:
         ref = reference_problem(problem.replace(alpha=a))
         S_star = closed[a][1]
-        res = sa(ref, 19, args.seed, None, limit, target_S=TARGET * S_star)
+        res = sa(ref, 19, args.seed, args.sa_evaluations, limit, target_S=TARGET * S_star)
         numpy_runs[a] = {"wall": res["wall_seconds"], "gap": res["S"] / S_star - 1, "reached": res["stop_reason"] == "target",
                          "evaluations": res["evaluations"]}
     print(f"[numpy] {sum(r['wall'] for r in numpy_runs.values()):.1f} s", file=sys.stderr, flush=True)
@@ -146,7 +151,8 @@ def main(argv=None):
     text += "\n\nPer alpha:\n\n" + markdown_table(per_headers, per_rows)
     text += (
         f"\n\nScenario {SCENARIO.relative_to(ROOT)} (L = {L:g} nm, u = {speed:g} kn, |z| = {z:g} on the beam); "
-        f"target {TARGET} S*; paper_sa time limit {limit:g} s per alpha, seed {args.seed}, 19 interior waypoints. "
+        f"target {TARGET} S*; paper_sa: cooling schedule over {args.sa_evaluations or 'the time limit'} evaluations, "
+        f"time limit {limit:g} s per alpha, seed {args.seed}, 19 interior waypoints. "
         "Project wall includes Python start-up, import and JAX compilation (SHIPROUTE_CACHE=off); 'in-run' is the "
         "`wall_seconds` the CLI writes (the batch solve only). NumPy rows that did not reach the target stopped at the "
         f"time limit, so the speed-up is then a lower bound. Total benchmark time {time.perf_counter() - t_start:.0f} s. "

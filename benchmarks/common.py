@@ -226,11 +226,14 @@ def make_case(name: str, **overrides) -> Case:
                     note="linear, z = (0,+0.6),(0,-0.6),(0,+0.6) over thirds, alpha = 0.9, grid dx = 1, dy = 5 nm")
     if name == "islands":
         count = int(overrides.get("islands", 3))
+        alpha = float(overrides.get("alpha", 1.0))
+        wave = list(overrides.get("wave", (0.0, 0.0)))
         polygons = island_row(count)
-        problem = create_problem([0.0, 0.0], [100.0, 0.0], wave=[0.0, 0.0], alpha=1.0, speed=10.0,
+        problem = create_problem([0.0, 0.0], [100.0, 0.0], wave=wave, alpha=alpha, speed=10.0,
                                  comfort_model="beam", obstacles=polygons, spacing=5.0)
-        return Case(name, problem, n_waypoints=19, polygons=polygons,
-                    note=f"alpha = 1, zero waves, {count} islands across A-B; S* = exact visibility-graph shortest path / u")
+        note = (f"alpha = 1, zero waves, {count} islands across A-B; S* = exact visibility-graph shortest path / u"
+                if alpha == 1.0 and not any(wave) else f"beam, alpha = {alpha:g}, uniform wave {wave}, {count} islands across A-B")
+        return Case(name, problem, n_waypoints=19, polygons=polygons, note=note)
     if name == "sheltered":
         # One island across the line; strong beam sea north of it (x in 30..70), weak elsewhere.
         x = np.arange(-10.0, 110.0 + 0.5, 2.0)

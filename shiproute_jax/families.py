@@ -222,7 +222,6 @@ class _EdgeTest:
             hi = np.maximum.reduceat(np.maximum(self.e0, self.e1), self.first)
             self.tree = shapely.STRtree(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
             self.corners = np.stack([lo, np.stack([lo[:, 0], hi[:, 1]], 1), hi, np.stack([hi[:, 0], lo[:, 1]], 1)], 1)
-            self.e0x, self.e0y = self.e0[:, 0].copy(), self.e0[:, 1].copy()
         else:
             self.tree = None
 
@@ -796,11 +795,10 @@ def bypass_families(problem_like, max_families: int = 64, max_nodes: int = DEFAU
                     if best:
                         extra.append(best[0])
                         have |= {(q, best[0][1][q]) for q in range(search.n)}
-        extra.sort(key=lambda item: item[0])
-        extra = extra[:max_families]
-        keys = {tuple(sorted(f.items())) for _, f, _ in extra}
-        rest = [item for item in found if tuple(sorted(item[1].items())) not in keys]
-        chosen = sorted(extra + rest[: max_families - len(extra)], key=lambda item: item[0])
+        # Keep the overall best, then the best of each side choice, then the next best overall.
+        extra = sorted(extra, key=lambda item: item[0])[: max_families - 1]
+        rest = found[1 : max_families - len(extra)]
+        chosen = sorted([found[0], *extra, *rest], key=lambda item: item[0])
 
     checker = _Checker(_polygon_parts(union))
     out, kept = [], []
