@@ -67,7 +67,7 @@ def measure(field, chains, capacity, move="sweep", steps=40, repeats=3):
     schedule = Schedule(
         temperature=jnp.broadcast_to(jnp.geomspace(1e-4, 1e-1, K), (G, K)),
         step_nm=jnp.full((G, K), 0.3), bump_nm=jnp.full((G, K), 0.6),
-        guided_fraction=jnp.float32(0.3), bump_fraction=jnp.float32(1.0),
+        guided_fraction=jnp.float32(0.3), bump_fraction=jnp.float32(1.0), max_leg_nm=jnp.float32(4 * 100 / 63),
     )
     config = TemperingConfig(temperatures=K, replicas=1, steps_per_round=steps, move=move)
     t0 = time.perf_counter()

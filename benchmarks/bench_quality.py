@@ -1,7 +1,7 @@
 """Time to a target quality (within 0.3 % of a known optimum): the project against the baselines.
 
 Usage: python benchmarks/bench_quality.py [--quick] [--markdown PATH] [--seeds 0,1,2]
-                                          [--time-limit 20] [--cases beam,inverted,islands,sheltered]
+                                          [--time-limit 10] [--cases beam,inverted,islands,sheltered]
 
 Cases (benchmarks/common.py ``make_case``), each with a known optimum S_opt:
 
@@ -17,16 +17,20 @@ Cases (benchmarks/common.py ``make_case``), each with a known optimum S_opt:
 3. ``islands``: alpha = 1, zero waves, three islands across A-B; S_opt = the
    exact visibility-graph shortest path / u.
 4. ``sheltered``: beam, alpha = 0.5, one island, strong waves north of it;
-   S_opt = the best of a long project run (72 rounds), dual annealing and the
-   paper's SA run without a target, and every run of this benchmark.
+   S_opt = the best of a long project run (48 rounds), dual annealing and the
+   paper's SA run for 15 s without a target, and every run of this benchmark.
 
 The project: ``solve`` with its default settings, one fresh Python process
 per seed (wall from the call, JAX compilation included); the time to target
-is the end of the first tempering round whose best kernel energy is within
-target (a timestamp after each compiled round), or the whole call if only
-the final polish reaches it. Its S is re-evaluated with the reference cost.
-The baselines evaluate ``route_cost`` of the same ReferenceProblem, stop at
-target_S = 1.003 S_opt or the time limit (no evaluation budget). paper_sa
+is the end of the first tempering round whose best kernel energy (land
+penalty included) is within target (a timestamp after each compiled round),
+or the whole call if only the returned route is (after the polish, or when
+``solve`` keeps a family's initial polyline because it beats the annealed
+one: at alpha = 1 the families are exact shortest paths). Its S is
+re-evaluated with the reference cost. The baselines evaluate ``route_cost``
+of the same ReferenceProblem and stop at target_S = 1.003 S_opt or the time
+limit (default 10 s, which keeps the whole benchmark near 12 minutes;
+``--time-limit 60`` is more generous; no evaluation budget). paper_sa
 cools over its whole budget, so it runs twice: cooling over the time limit
 (as the others are limited) and cooling over 20000 evaluations (its default
 budget, after which it stops).
@@ -52,6 +56,7 @@ from benchmarks.common import (  # noqa: E402
 
 TARGET = 1.003
 ALL_CASES = ("beam", "inverted", "islands", "sheltered")
+LONG_ROUNDS = 48  # the sheltered case's long project run (default 24)
 SA_SCHEDULE = 20000  # paper_sa's default budget: a variant that cools over it instead of over the time limit
 QUICK_OPTIMISER = {"rounds": 2, "steps_per_round": 10, "polish_steps": 10}
 
@@ -82,7 +87,7 @@ def known_optimum(case, quick, seeds, time_limit):
         if quick:
             powell_S, _, details = powell_reference(case, n_interior=(19,), starts=1, maxfev=3000)
         else:
-            powell_S, _, details = powell_reference(case, n_interior=(19, 29), starts=3, maxfev=25000)
+            powell_S, _, details = powell_reference(case, n_interior=(19,), starts=3, maxfev=20000)
         seconds = time.perf_counter() - t0
         best = min(powell_S, check["S"])
         text = (f"min(scipy Powell over all interior coordinates: {powell_S:.6g} "
@@ -90,11 +95,11 @@ def known_optimum(case, quick, seeds, time_limit):
                 f"4-leg route evaluated {check['S']:.6g}, feasible {check['feasible']})")
         return best, text
     if case.name == "sheltered":
-        long_limit = 2.0 if quick else max(20.0, time_limit)
+        long_limit = 2.0 if quick else max(15.0, time_limit)
         values = {}
         if not quick:
-            run = timed_solve(case.with_optimiser(rounds=72), seed=100, reference=case.reference)
-            values["project 72 rounds"] = run["S_reference"]
+            run = timed_solve(case.with_optimiser(rounds=LONG_ROUNDS), seed=100, reference=case.reference)
+            values[f"project {LONG_ROUNDS} rounds"] = run["S_reference"]
         for name in ("dual_annealing",) if quick else ("dual_annealing", "paper_sa"):
             res = run_baseline(name, case, 100, long_limit)
             values[f"{name} {long_limit:g} s"] = res["S"]
@@ -114,6 +119,7 @@ def run_case(name, args, seeds):
         spec["optimiser"] = dict(QUICK_OPTIMISER)
     for run in cold_project_runs(spec, seeds, target=target, warm_repeat=args.warm):
         extra = {"compile_s": run["compile_s"], "family": run["family"], "feasible": run["feasible"],
+                 "kept_initial": run["kept_initial"],
                  "round_hit": run["round_hit"], "warm_wall_s": run.get("warm_wall_s"),
                  "kernel_gap": abs(run["S"] - run["S_reference"]) / abs(run["S_reference"])}
         records.append(("project (solve, defaults)" + (" [quick: 2 short rounds]" if args.quick else ""), run["seed"],
@@ -129,7 +135,8 @@ def run_case(name, args, seeds):
                             {"stop": res["stop_reason"]}))
     finite = [r[2] for r in records if np.isfinite(r[2])]
     if name == "sheltered" and finite and min(finite) < S_opt:
-        provenance += f"; improved by a run below to {min(finite):.6g}"
+        provenance += (f"; improved by a run below to {min(finite):.6g} (the baselines stopped at the target "
+                       f"{target:.6g} = {TARGET} x the value before these runs)")
         S_opt = min(finite)
     return case, S_opt, provenance, records
 
@@ -150,6 +157,9 @@ def summarise(case, S_opt, records, n_seeds):
                 notes.append(f"warm wall {warm:.2f} s")
             notes.append("family " + "/".join(sorted({r[6]['family'] for r in rs})))
             notes.append("hit at round " + "/".join(str(r[6]["round_hit"]) for r in rs))
+            kept = sum(r[6]["kept_initial"] for r in rs)
+            if kept:
+                notes.append(f"{kept}/{len(rs)} returned the initial family route (better than the annealed one)")
             if not all(r[6]["feasible"] for r in rs):
                 notes.append("INFEASIBLE result")
             kernel_gap = max(r[6]["kernel_gap"] for r in rs)
@@ -179,13 +189,13 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_common_arguments(parser)
     parser.add_argument("--seeds", default=None, help="comma-separated (default 0,1,2; quick: 0)")
-    parser.add_argument("--time-limit", type=float, default=None, help="baseline time limit s (default 20; quick: 1.5)")
+    parser.add_argument("--time-limit", type=float, default=None, help="baseline time limit s (default 10; quick: 1.5)")
     parser.add_argument("--cases", default=",".join(ALL_CASES))
     parser.add_argument("--warm", action="store_true", help="also time a warm repeat of each project seed")
     args = parser.parse_args(argv)
     seeds = [int(s) for s in (args.seeds or ("0" if args.quick else "0,1,2")).split(",")]
     if args.time_limit is None:
-        args.time_limit = 1.5 if args.quick else 20.0
+        args.time_limit = 1.5 if args.quick else 10.0
     t0 = time.perf_counter()
     machine = machine_line()
     rows, provenance_lines = [], []

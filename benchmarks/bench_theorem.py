@@ -61,7 +61,8 @@ def project_runs(case, S_best, seeds):
                 r = timed_solve(problem, seed=seed, target=(1 + WITHIN) * S_best, reference=case.reference)
                 hit = r["round_hit"]
                 per_round = r["proposals"] / max(r["rounds"], 1)
-                rounds_hit = None if hit is None else (r["rounds"] if hit == "polish" else int(hit))
+                # a string: only the returned route (after the polish) is within: count all rounds
+                rounds_hit = None if hit is None else (r["rounds"] if isinstance(hit, str) else int(hit))
                 runs.append({
                     "gap": r["S_reference"] / S_best - 1,
                     "rounds": rounds_hit,
@@ -87,12 +88,12 @@ def sa_runs(case, S_best, seeds, budget):
     return out
 
 
-def _median_reached(runs, key, spec):
+def _median_reached(runs, key, spec, unit=""):
     values = [r[key] for r in runs if r[key] is not None]
     if not values:
         return "not reached"
-    text = fmt(median(values), spec)
-    return text if len(values) == len(runs) else f"{text} ({len(values)}/{len(runs)} reached)"
+    text = fmt(median(values), spec) + unit
+    return text if len(values) == len(runs) else f"{text} (median of the {len(values)} that reached)"
 
 
 def main(argv=None):
@@ -116,12 +117,13 @@ def main(argv=None):
             reached = sum(r["rounds"] is not None for r in runs)
             rows.append([case.name, case.problem.comfort_model, solver, fmt(median([r["gap"] for r in runs]), ".2e"),
                          f"{reached}/{len(runs)}",
-                         _median_reached(runs, "rounds", ".0f") + " rounds, " + _median_reached(runs, "proposals", ".3g")
-                         + " proposals", _median_reached(runs, "seconds", ".2f"), fmt(median([r["wall"] for r in runs]), ".2f")])
+                         _median_reached(runs, "rounds", ".0f", " rounds") if reached == 0 else
+                         _median_reached(runs, "rounds", ".0f", " rounds") + ", "
+                         + _median_reached(runs, "proposals", ".3g", " proposals"), _median_reached(runs, "seconds", ".2f"), fmt(median([r["wall"] for r in runs]), ".2f")])
         for solver, runs in sa_runs(case, S_best, seeds, budget).items():
             reached = sum(r["evaluations"] is not None for r in runs)
             rows.append([case.name, case.problem.comfort_model, solver, fmt(median([r["gap"] for r in runs]), ".2e"),
-                         f"{reached}/{len(runs)}", _median_reached(runs, "evaluations", ".3g") + " evaluations",
+                         f"{reached}/{len(runs)}", _median_reached(runs, "evaluations", ".3g", " evaluations"),
                          _median_reached(runs, "seconds", ".2f"), fmt(median([r["wall"] for r in runs]), ".2f")])
         print(f"[{name}] done at {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     headers = ["case", "model", "solver", "median final S/S_best - 1", "reached 0.1%", "median effort to 0.1%",

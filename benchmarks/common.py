@@ -375,8 +375,11 @@ def timed_solve(problem, seed=0, target=None, reference=None) -> dict:
     S_ref = route_cost(reference, result.route)["S"] if reference is not None else None
     S = float(result.cost["S"])
     t_target, round_hit = first_time_at(best_per_round, stamps, t_call, target)
+    kept_initial = any(row["name"] == result.best_family and abs(row["S"] - row["initial_S"]) <= 1e-9 * abs(row["initial_S"])
+                       for row in result.families)
     if t_target is None and target is not None and S <= target:
-        t_target, round_hit = wall, "polish"
+        # only the returned route is within target: the polish, or the initial route kept by solve
+        t_target, round_hit = wall, ("initial route" if kept_initial else "final")
     rounds = max(len(diag.acceptance), 1)
     durations = np.array(stamps["ends"]) - np.array(stamps["starts"])
     return {
@@ -399,6 +402,8 @@ def timed_solve(problem, seed=0, target=None, reference=None) -> dict:
         "best_per_round": best_per_round.tolist(),
         "points": int(result.route.shape[0]),
         "family": result.best_family,
+        "kept_initial": bool(kept_initial),  # solve returned the family's initial polyline (better than annealed)
+        "kernel_feasible_rounds": int(np.isfinite(best_per_round).sum()),
         "families": int(result.initial_routes),
         "route": result.route.tolist(),
     }

@@ -6,7 +6,7 @@ Each benchmark runs in its own process, one after the other; its table goes
 into the output under a heading that gives the exact command, the date, the
 wall time and the machine (nproc, CPU model from /proc/cpuinfo, jax
 version). ``--quick`` runs the quick versions (a check that they work) and,
-unless ``--out`` is given, writes benchmarks/RESULTS-quick.md instead.
+unless ``--out`` is given, writes $TMPDIR/shiproute-RESULTS-quick.md instead.
 Run it on an otherwise idle machine: the timings are wall-clock.
 """
 
@@ -17,6 +17,7 @@ import pathlib
 import shlex
 import subprocess
 import sys
+import tempfile
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -48,7 +49,8 @@ def main(argv=None):
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         parser.error(f"unknown benchmark(s): {', '.join(unknown)}")
-    out = args.out or (ROOT / "benchmarks" / ("RESULTS-quick.md" if args.quick else "RESULTS.md"))
+    out = args.out or (pathlib.Path(tempfile.gettempdir()) / "shiproute-RESULTS-quick.md" if args.quick
+                       else ROOT / "benchmarks" / "RESULTS.md")
     info = machine_info()
     sections = []
     total0 = time.perf_counter()

@@ -50,10 +50,15 @@ class Context(NamedTuple):
     land: LandRaster
 
 
-def make_chain(points, count, context: Context, model: CostModel, has_land: bool) -> Chain:
+def make_chain(points, count, context: Context, model: CostModel, has_land: bool, max_leg=None) -> Chain:
+    """Evaluate a route exactly. Legs longer than ``max_leg`` nm (the paper's
+    2 L_d split limit) make it infeasible: comfort is sampled at each leg's
+    first waypoint, so an overlong leg would be charged for water it never sees."""
     evaluation = evaluate_route(points, count, context.params, context.field, model)
     shortfall = route_shortfall(points, count, context.land) if has_land else jnp.zeros((), evaluation.S.dtype)
     energy = jnp.where(evaluation.inside, evaluation.S + context.land.weight * shortfall, jnp.inf)
+    if max_leg is not None:
+        energy = jnp.where(jnp.max(evaluation.lengths) <= max_leg, energy, jnp.inf)
     return Chain(points, count, evaluation, energy, evaluation.inside & (shortfall <= 0))
 
 
@@ -84,7 +89,7 @@ def _directions(key, evaluation, capacity, guided_fraction):
     return jnp.where(guided, guided_phi, random_phi)
 
 
-def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction, context: Context, model: CostModel, has_land: bool):
+def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction, context: Context, model: CostModel, has_land: bool, max_leg=None):
     """Red-black waypoint shifts for all interior waypoints ``k % 2 == parity``."""
     points, ev = chain.points, chain.evaluation
     capacity = points.shape[0]
@@ -130,14 +135,16 @@ def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction,
         new_short = segments_shortfall(before, proposal, land) + segments_shortfall(proposal, after, land)
         old_short = segments_shortfall(before, points, land) + segments_shortfall(points, after, land)
         delta = delta + land.weight * (new_short - old_short)
+    if max_leg is not None:
+        inside = inside & (d_in <= max_leg) & (d_out <= max_leg)
     delta = jnp.where(inside, delta, jnp.inf)
     accept = movable & metropolis(key_acc, delta, temperature)
     new_points = jnp.where(accept[:, None], proposal, points)
-    new_chain = make_chain(new_points, chain.count, context, model, has_land)
+    new_chain = make_chain(new_points, chain.count, context, model, has_land, max_leg)
     return new_chain, jnp.sum(accept), jnp.sum(movable)
 
 
-def single_move(key, chain: Chain, temperature, step_nm, guided_fraction, context: Context, model: CostModel, has_land: bool):
+def single_move(key, chain: Chain, temperature, step_nm, guided_fraction, context: Context, model: CostModel, has_land: bool, max_leg=None):
     """The paper's move: one random interior waypoint, shifted, exact Metropolis test."""
     capacity = chain.points.shape[0]
     key_k, key_dir, key_len, key_acc = jax.random.split(key, 4)
@@ -146,14 +153,14 @@ def single_move(key, chain: Chain, temperature, step_nm, guided_fraction, contex
     distance = step_nm * jax.random.normal(key_len, ())
     moved = model.geometry.displace(chain.points[k], distance, phi)
     proposal_points = chain.points.at[k].set(moved)
-    proposal = make_chain(proposal_points, chain.count, context, model, has_land)
+    proposal = make_chain(proposal_points, chain.count, context, model, has_land, max_leg)
     movable = chain.count > 2
     accept = movable & metropolis(key_acc, _delta(proposal.energy, chain.energy), temperature)
     new_chain = jax.tree_util.tree_map(lambda new, old: jnp.where(accept, new, old), proposal, chain)
     return new_chain, accept.astype(jnp.int32), movable.astype(jnp.int32)
 
 
-def bump_move(key, chain: Chain, temperature, bump_nm, probability, context: Context, model: CostModel, has_land: bool):
+def bump_move(key, chain: Chain, temperature, bump_nm, probability, context: Context, model: CostModel, has_land: bool, max_leg=None):
     """Shift a Gaussian-shaped run of waypoints together (width 1 .. count/2 waypoints).
 
     The move is tried with ``probability`` (the optimiser's ``bump_fraction``).
@@ -169,7 +176,7 @@ def bump_move(key, chain: Chain, temperature, bump_nm, probability, context: Con
     profile = jnp.exp(-0.5 * ((index - centre) / width) ** 2) * _interior(chain.count, capacity)
     proposal_points = model.geometry.displace(chain.points, amplitude * profile, jnp.full((capacity,), phi))
     proposal_points = jnp.where(_interior(chain.count, capacity)[:, None], proposal_points, chain.points)
-    proposal = make_chain(proposal_points, chain.count, context, model, has_land)
+    proposal = make_chain(proposal_points, chain.count, context, model, has_land, max_leg)
     movable = (chain.count > 2) & jax.random.bernoulli(key_try, probability)
     accept = movable & metropolis(key_acc, _delta(proposal.energy, chain.energy), temperature)
     new_chain = jax.tree_util.tree_map(lambda new, old: jnp.where(accept, new, old), proposal, chain)

@@ -36,7 +36,7 @@ def _land_penalty(points, context: Context, scale):
     return scale * jnp.sum(jnp.square(jnp.minimum(clearance, 0.0)))
 
 
-def polish_route(points, count, context: Context, model: CostModel, has_land: bool, steps: int):
+def polish_route(points, count, context: Context, model: CostModel, has_land: bool, steps: int, max_leg):
     """Minimise ``S`` over normal offsets of the interior waypoints of one route.
 
     Returns ``(points, chain)``: the polished route and its exact evaluation,
@@ -46,7 +46,7 @@ def polish_route(points, count, context: Context, model: CostModel, has_land: bo
     index = jnp.arange(capacity)
     interior = (index > 0) & (index < count - 1)
     phi = normal_angles(points, count, model.geometry)
-    start = make_chain(points, count, context, model, has_land)
+    start = make_chain(points, count, context, model, has_land, max_leg)
     scale = jnp.abs(start.evaluation.S) + 1.0
 
     def route_of(offsets):
@@ -55,7 +55,8 @@ def polish_route(points, count, context: Context, model: CostModel, has_land: bo
 
     def objective(offsets):
         candidate = route_of(offsets)
-        value = evaluate_route(candidate, count, context.params, context.field, model).S
+        evaluation = evaluate_route(candidate, count, context.params, context.field, model)
+        value = evaluation.S + scale * jnp.sum(jnp.square(jnp.maximum(evaluation.lengths - 0.98 * max_leg, 0.0)))
         if has_land:
             value = value + _land_penalty(candidate, context, scale)
         return value
@@ -75,17 +76,17 @@ def polish_route(points, count, context: Context, model: CostModel, has_land: bo
     offsets = jnp.zeros((capacity,), points.dtype)
     (offsets, _), _ = jax.lax.scan(step, (offsets, optimiser.init(offsets)), None, length=steps)
     offsets = jnp.where(jnp.isfinite(offsets), offsets, 0.0)
-    polished = make_chain(route_of(offsets), count, context, model, has_land)
+    polished = make_chain(route_of(offsets), count, context, model, has_land, max_leg)
     improved = polished.feasible & (polished.energy < jnp.where(start.feasible, start.energy, jnp.inf))
     chain = jax.tree_util.tree_map(lambda new, old: jnp.where(improved, new, old), polished, start)
     return chain.points, chain
 
 
 @functools.partial(jax.jit, static_argnames=("model", "has_land", "steps"))
-def polish_routes(points, count, context: Context, model: CostModel, has_land: bool, steps: int):
+def polish_routes(points, count, context: Context, model: CostModel, has_land: bool, steps: int, max_leg):
     """``polish_route`` for a batch: ``points[(P, n, 2)]``, ``context.params`` leading ``(P,)``."""
     batch_context = Context(params=0, field=None, land=None)
     polish = jax.vmap(
-        lambda p, c, ctx: polish_route(p, c, ctx, model, has_land, steps), in_axes=(0, 0, batch_context)
+        lambda p, c, ctx: polish_route(p, c, ctx, model, has_land, steps, max_leg), in_axes=(0, 0, batch_context)
     )
     return polish(points, count, context)

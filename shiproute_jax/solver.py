@@ -256,6 +256,7 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         steps_per_round=opt.steps_per_round,
         move=opt.move,
         bumps_per_step=1 if opt.bump_fraction > 0 else 0,
+        adapt_ladder=opt.adapt_ladder,
     )
     departures = [problem.departure_offset_hours] if departures is None else list(departures)
     alphas = list(alphas)
@@ -321,6 +322,7 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
             bump_nm=placement.by_group(jnp.asarray(bump_nm, jnp.float32)),
             guided_fraction=jnp.float32(opt.guided_fraction),
             bump_fraction=jnp.float32(opt.bump_fraction),
+            max_leg_nm=jnp.float32(2.0 * spacing),
         )
         tr = time.perf_counter()
         state, stats = tempering_round(state, schedule, context, config.kernel_part(), model, has_land)
@@ -367,7 +369,8 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         tp = time.perf_counter()
         problem_context = Context(params=jax.tree_util.tree_map(jnp.asarray, params), field=field, land=context.land)
         polished, chains = polish_routes(
-            jnp.asarray(best_points, jnp.float32), jnp.asarray(best_counts), problem_context, model, has_land, opt.polish_steps
+            jnp.asarray(best_points, jnp.float32), jnp.asarray(best_counts), problem_context, model, has_land,
+            opt.polish_steps, jnp.float32(2.0 * spacing),
         )
         best_points, energies = np.asarray(polished), np.asarray(chains.energy)
         kernel_seconds += time.perf_counter() - tp

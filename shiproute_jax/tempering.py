@@ -69,6 +69,7 @@ class Schedule(NamedTuple):
     bump_nm: jax.Array  # (G, K)
     guided_fraction: jax.Array  # ()
     bump_fraction: jax.Array  # ()
+    max_leg_nm: jax.Array  # () the paper's split limit 2 L_d; longer legs are refused
 
 
 class TemperingState(NamedTuple):
@@ -147,18 +148,18 @@ def _update_trips(level, last_extreme, trips, K):
     return last_extreme, trips
 
 
-def _sweep(key, chain, temperature, step_nm, context, index, guided, model, has_land):
-    return sweep_move(key, chain, index % 2, temperature, step_nm, guided, context, model, has_land)
+def _sweep(key, chain, temperature, step_nm, context, index, guided, max_leg, model, has_land):
+    return sweep_move(key, chain, index % 2, temperature, step_nm, guided, context, model, has_land, max_leg)
 
 
-def _single(key, chain, temperature, step_nm, context, index, guided, model, has_land):
+def _single(key, chain, temperature, step_nm, context, index, guided, max_leg, model, has_land):
     del index
-    return single_move(key, chain, temperature, step_nm, guided, context, model, has_land)
+    return single_move(key, chain, temperature, step_nm, guided, context, model, has_land, max_leg)
 
 
-def _bump(key, chain, temperature, bump_nm, context, index, probability, model, has_land):
+def _bump(key, chain, temperature, bump_nm, context, index, probability, max_leg, model, has_land):
     del index
-    return bump_move(key, chain, temperature, bump_nm, probability, context, model, has_land)
+    return bump_move(key, chain, temperature, bump_nm, probability, context, model, has_land, max_leg)
 
 
 def _take_level(table, level):
@@ -194,13 +195,13 @@ def _step(carry, inputs, schedule: Schedule, context: Context, config: Tempering
         return jax.lax.fori_loop(0, times, body, (chains, zeros, zeros))
 
     if config.move == "sweep":
-        sweep = functools.partial(_sweep, guided=schedule.guided_fraction, model=model, has_land=has_land)
+        sweep = functools.partial(_sweep, guided=schedule.guided_fraction, max_leg=schedule.max_leg_nm, model=model, has_land=has_land)
         chains, accepted, proposed = repeat(sweep, step_nm, 1, 2, chains)
     else:
-        single = functools.partial(_single, guided=schedule.guided_fraction, model=model, has_land=has_land)
+        single = functools.partial(_single, guided=schedule.guided_fraction, max_leg=schedule.max_leg_nm, model=model, has_land=has_land)
         chains, accepted, proposed = repeat(single, step_nm, 1, n_local, chains)
     exact = n_local
-    bump = functools.partial(_bump, probability=schedule.bump_fraction, model=model, has_land=has_land)
+    bump = functools.partial(_bump, probability=schedule.bump_fraction, max_leg=schedule.max_leg_nm, model=model, has_land=has_land)
     chains, bump_acc, bump_prop = repeat(bump, bump_nm, 1 + n_local, config.bumps_per_step, chains)
 
     level, rejection, attempts = jax.vmap(swap_group, in_axes=(0, 0, 0, 0, None))(

@@ -49,8 +49,13 @@ def inverted_field(amplitude=0.6):
     )
 
 
-def _reference_optimum(ds, alpha, u, n_interior=24):
-    """Fine independent optimum: scipy over all interior waypoint coordinates."""
+def _reference_optimum(ds, alpha, u, max_leg, n_interior=24):
+    """Fine independent optimum: scipy over all interior waypoint coordinates.
+
+    Legs are held to the same split limit as the solver's (2 L_d): comfort is
+    sampled at each leg's start, so unlimited legs would be charged for water
+    they never see.
+    """
     values = np.stack([ds.wave_u.values, ds.wave_v.values], axis=-1)[None]
     ref = ReferenceProblem(
         geometry="plane", start=np.array([0.0, 0.0]), end=np.array([100.0, 0.0]), speed=u, alpha=alpha,
@@ -61,7 +66,8 @@ def _reference_optimum(ds, alpha, u, n_interior=24):
 
     def cost(flat):
         route = np.vstack([[0, 0], flat.reshape(-1, 2), [100, 0]])
-        return route_cost(ref, route)["S"]
+        legs = np.hypot(*np.diff(route, axis=0).T)
+        return route_cost(ref, route)["S"] + 1e3 * np.sum(np.maximum(legs - max_leg, 0.0) ** 2)
 
     best = np.inf
     for shape in (0.0, 1.0, -1.0):
@@ -77,7 +83,7 @@ def test_inverted_linear_field_matches_a_fine_reference_optimum():
     ds = inverted_field()
     problem = create_problem([0, 0], [100, 0], field=ds, speed=u, alpha=alpha, comfort_model="linear", spacing=4.0)
     result = solve(problem, seed=0)
-    reference = _reference_optimum(ds, alpha, u)
+    reference = _reference_optimum(ds, alpha, u, max_leg=2 * problem.spacing)
     straight = alpha * 100 / u + (1 - alpha) * 0.0
     assert reference < straight  # the field really bends the route
     assert result.cost["S"] <= reference * (1 + 3e-3) + 1e-9
