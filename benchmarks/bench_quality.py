@@ -14,6 +14,10 @@ Cases (benchmarks/common.py ``make_case``), each with a known optimum S_opt:
    100 sqrt((alpha/u)^2 - ((1-alpha) a)^2), which a 4-leg route attains
    because z is sampled at each segment's *start* (SPEC 3-4): a leg that
    starts in one third and ends in the next is charged the first third's z.
+   The project refuses legs longer than 2 L_d = 10 nm (the paper's split
+   limit), so a second reference, Powell with every leg <= 10 nm (and any run
+   within that cap), is given too, with each solver's gap to it and its
+   longest leg.
 3. ``islands``: alpha = 1, zero waves, three islands across A-B; S_opt = the
    exact visibility-graph shortest path / u.
 4. ``sheltered``: beam, alpha = 0.5, one island, strong waves north of it;
@@ -75,11 +79,11 @@ def inverted_bound(case) -> tuple[float, np.ndarray]:
 
 
 def known_optimum(case, quick, seeds, time_limit):
-    """(S_opt, provenance text, extra candidate values) before the main runs."""
+    """(S_opt, provenance text, extras) before the main runs; extras may hold a leg-capped reference."""
     if case.name == "beam":
-        return case.closed_form, "closed form (SPEC 4)"
+        return case.closed_form, "closed form (SPEC 4)", {}
     if case.name == "islands":
-        return exact_shortest_S(case), "exact visibility-graph shortest path / u"
+        return exact_shortest_S(case), "exact visibility-graph shortest path / u", {}
     if case.name == "inverted":
         bound, route = inverted_bound(case)
         check = route_cost(case.reference, route)
@@ -93,7 +97,18 @@ def known_optimum(case, quick, seeds, time_limit):
         text = (f"min(scipy Powell over all interior coordinates: {powell_S:.6g} "
                 f"(best of {len(details)} starts, {seconds:.0f} s); analytic bound {bound:.6g}, "
                 f"4-leg route evaluated {check['S']:.6g}, feasible {check['feasible']})")
-        return best, text
+        # The same with every leg at most 2 L_d (the project refuses longer legs)
+        cap = 2.0 * case.problem.spacing
+        shape = [(0.0, 0.0), (100 / 3, -20.0), (200 / 3, 20.0), (100.0, 0.0)]
+        t0 = time.perf_counter()
+        if quick:
+            capped, _, cdetails = powell_reference(case, n_interior=(19,), starts=2, maxfev=3000, max_leg=cap, shapes=[shape])
+        else:
+            capped, _, cdetails = powell_reference(case, n_interior=(19, 29), starts=2, maxfev=20000, max_leg=cap, shapes=[shape])
+        extras = {"cap": cap, "capped": capped,
+                  "capped_text": f"scipy Powell with legs <= {cap:g} nm: {capped:.6g} (best of {len(cdetails)} starts, "
+                                 f"{time.perf_counter() - t0:.0f} s)"}
+        return best, text, extras
     if case.name == "sheltered":
         long_limit = 2.0 if quick else max(15.0, time_limit)
         values = {}
@@ -105,13 +120,13 @@ def known_optimum(case, quick, seeds, time_limit):
             values[f"{name} {long_limit:g} s"] = res["S"]
         best = min(values.values())
         text = "best of " + ", ".join(f"{k}: {v:.6g}" for k, v in values.items()) + " and of every run below"
-        return best, text
+        return best, text, {}
     raise ValueError(case.name)
 
 
 def run_case(name, args, seeds):
     case = make_case(name)
-    S_opt, provenance = known_optimum(case, args.quick, seeds, args.time_limit)
+    S_opt, provenance, extras = known_optimum(case, args.quick, seeds, args.time_limit)
     target = TARGET * S_opt
     records = []  # (solver, seed, S, wall, time_to_target, evaluations, extra)
     spec = {"case": name}
@@ -121,7 +136,8 @@ def run_case(name, args, seeds):
         extra = {"compile_s": run["compile_s"], "family": run["family"], "feasible": run["feasible"],
                  "kept_initial": run["kept_initial"],
                  "round_hit": run["round_hit"], "warm_wall_s": run.get("warm_wall_s"),
-                 "kernel_gap": abs(run["S"] - run["S_reference"]) / abs(run["S_reference"])}
+                 "kernel_gap": abs(run["S"] - run["S_reference"]) / abs(run["S_reference"]),
+                 "max_leg": _max_leg(run["route"])}
         records.append(("project (solve, defaults)" + (" [quick: 2 short rounds]" if args.quick else ""), run["seed"],
                         run["S_reference"], run["wall_s"], run["time_to_target_s"], run["evaluations"], extra))
     variants = [(b, b, None) for b in BASELINE_NAMES]
@@ -132,16 +148,31 @@ def run_case(name, args, seeds):
                 warnings.simplefilter("ignore")
                 res = run_baseline(baseline, case, seed, args.time_limit, target_S=target, max_evaluations=budget)
             records.append((label, seed, res["S"], res["wall_seconds"], res["time_to_target_s"], res["evaluations"],
-                            {"stop": res["stop_reason"]}))
+                            {"stop": res["stop_reason"], "max_leg": _max_leg(res["route"])}))
     finite = [r[2] for r in records if np.isfinite(r[2])]
     if name == "sheltered" and finite and min(finite) < S_opt:
         provenance += (f"; improved by a run below to {min(finite):.6g} (the baselines stopped at the target "
                        f"{target:.6g} = {TARGET} x the value before these runs)")
         S_opt = min(finite)
-    return case, S_opt, provenance, records
+    if "cap" in extras:
+        within_cap = [r[2] for r in records if r[6]["max_leg"] is not None and r[6]["max_leg"] <= extras["cap"] * (1 + 1e-6)]
+        if within_cap and min(within_cap) < extras["capped"]:
+            extras["capped_text"] += f", improved by a run below (legs within the cap) to {min(within_cap):.6g}"
+            extras["capped"] = min(within_cap)
+        provenance += (f". With legs <= 2 L_d = {extras['cap']:g} nm, the rule the project enforces, the best known is "
+                       f"{extras['capped']:.6g} ({extras['capped_text']}); 'notes' give each solver's gap to it")
+    return case, S_opt, provenance, records, extras
 
 
-def summarise(case, S_opt, records, n_seeds):
+def _max_leg(route):
+    if route is None:
+        return None
+    route = np.asarray(route, float)
+    return float(np.max(np.hypot(*np.diff(route, axis=0).T)))
+
+
+def summarise(case, S_opt, records, n_seeds, extras=None):
+    extras = extras or {}
     rows = []
     solvers = list(dict.fromkeys(r[0] for r in records))
     for solver in solvers:
@@ -168,6 +199,13 @@ def summarise(case, S_opt, records, n_seeds):
         else:
             stops = sorted({r[6]["stop"] for r in rs})
             notes.append("stop: " + "/".join(str(s) for s in stops))
+        if "cap" in extras:
+            legs = [r[6]["max_leg"] for r in rs if r[6]["max_leg"] is not None]
+            if legs:
+                notes.append(f"longest leg {max(legs):.1f} nm")
+            capped_gaps = [r[2] / extras["capped"] - 1 for r in rs if np.isfinite(r[2])]
+            if capped_gaps:
+                notes.append(f"S/S_capped - 1 = {median(capped_gaps):.2e}")
         med_gap = median(gaps)
         rows.append([
             case.name, solver, fmt(median([r[3] for r in rs]), ".2f"),
@@ -200,8 +238,8 @@ def main(argv=None):
     machine = machine_line()
     rows, provenance_lines = [], []
     for name in args.cases.split(","):
-        case, S_opt, provenance, records = run_case(name.strip(), args, seeds)
-        rows += summarise(case, S_opt, records, len(seeds))
+        case, S_opt, provenance, records, extras = run_case(name.strip(), args, seeds)
+        rows += summarise(case, S_opt, records, len(seeds), extras)
         provenance_lines.append(f"- `{case.name}`: {case.note}. S_opt = {S_opt:.6g}: {provenance}.")
         print(f"[{name}] done at {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     headers = ["case", "solver", "median wall s", "median time to target s", "median S/S_opt - 1",
@@ -211,7 +249,8 @@ def main(argv=None):
         f"\n\nTarget: S <= {TARGET} S_opt. Seeds {','.join(map(str, seeds))}; baseline time limit {args.time_limit:g} s; "
         f"total benchmark time {time.perf_counter() - t0:.0f} s. Machine: {machine}.\n"
         "Project wall = a fresh process per seed, from the `solve` call (JAX compilation included); its time to target "
-        "is the end of the first compiled tempering round whose best kernel energy is within target. Project "
+        "is the end of the first compiled tempering round whose best kernel energy is within target, or the whole call "
+        "when only the returned route is ('hit at round final' / 'initial route'). Project "
         "'evaluations' = waypoint proposals + exact route evaluations (a proposal re-costs two legs), baselines' = "
         "full `route_cost` calls. Baselines use n_waypoints = 19 interior points (the project's spacing 5 nm).\n\n"
         + "\n".join(provenance_lines)

@@ -283,12 +283,15 @@ def exact_shortest_S(case: Case) -> float:
     return float(length) / case.problem.speed
 
 
-def powell_reference(case: Case, n_interior=(19, 39), starts=4, seed=0, maxfev=60000):
+def powell_reference(case: Case, n_interior=(19, 39), starts=4, seed=0, maxfev=60000, max_leg=None, shapes=()):
     """Best of scipy Powell over all interior waypoint coordinates of the reference cost.
 
-    Starts: the straight line and ``starts - 1`` smooth random perturbations of
-    it, for each number of interior waypoints. Infeasible routes get a penalty.
-    Returns ``(S, route, details)``.
+    Starts, for each number of interior waypoints: the straight line, then each
+    polyline of ``shapes`` (``(k, 2)`` arrays resampled at the stations), then
+    smooth random perturbations of the line, ``starts`` in all. Infeasible
+    routes get a penalty; with ``max_leg`` every nm a leg exceeds it costs 10
+    (an exact penalty: a nm of route costs about alpha / u). Returns
+    ``(S, route, details)``; S is the reference cost of the best route.
     """
     from scipy.optimize import minimize
 
@@ -298,24 +301,38 @@ def powell_reference(case: Case, n_interior=(19, 39), starts=4, seed=0, maxfev=6
     details = []
     for n in n_interior:
         base = np.linspace(ref.start, ref.end, n + 2)
-        for s in range(starts):
+        f = np.linspace(0, 1, n + 2)
+        inits = [base[1:-1].copy()]
+        for shape in shapes:
+            shape = np.asarray(shape, float)
+            along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(shape, axis=0).T))])
+            t = f * along[-1]
+            inits.append(np.stack([np.interp(t, along, shape[:, 0]), np.interp(t, along, shape[:, 1])], axis=1)[1:-1])
+        while len(inits) < starts:
             x0 = base[1:-1].copy()
-            if s > 0:
-                f = np.linspace(0, 1, n + 2)[1:-1]
-                amp = rng.normal(0.0, 15.0, size=3)
-                x0[:, 1] += sum(amp[k] * np.sin((k + 1) * np.pi * f) for k in range(3))
+            amp = rng.normal(0.0, 15.0, size=3)
+            x0[:, 1] += sum(amp[k] * np.sin((k + 1) * np.pi * f[1:-1]) for k in range(3))
+            inits.append(x0)
 
-            def objective(flat):
-                route = np.vstack([ref.start, flat.reshape(n, 2), ref.end])
-                res = route_cost(ref, route)
-                return res["S"] if res["feasible"] else 1e3 + 1e2 * res["violations"]
+        def objective(flat, n=n):
+            route = np.vstack([ref.start, flat.reshape(n, 2), ref.end])
+            res = route_cost(ref, route)
+            value = res["S"] if res["feasible"] else 1e3 + 1e2 * res["violations"]
+            if max_leg is not None:
+                value += 10.0 * float(np.sum(np.maximum(res["leg_length"] - max_leg, 0.0)))
+            return value
 
+        for s, x0 in enumerate(inits[:max(starts, 1)]):
             out = minimize(objective, x0.ravel(), method="Powell", options={"maxfev": maxfev, "xtol": 1e-6, "ftol": 1e-12})
             # a second pass from the result (Powell restarts its directions)
             out = minimize(objective, out.x, method="Powell", options={"maxfev": maxfev, "xtol": 1e-7, "ftol": 1e-13})
-            details.append((n, s, float(out.fun), int(out.nfev)))
-            if out.fun < best[0]:
-                best = (float(out.fun), np.vstack([ref.start, out.x.reshape(n, 2), ref.end]))
+            route = np.vstack([ref.start, out.x.reshape(n, 2), ref.end])
+            res = route_cost(ref, route)
+            legs_ok = max_leg is None or float(res["leg_length"].max()) <= max_leg * (1 + 1e-6)
+            S = res["S"] if res["feasible"] and legs_ok else math.inf
+            details.append((n, s, S, int(out.nfev)))
+            if S < best[0]:
+                best = (S, route)
     return best[0], best[1], details
 
 

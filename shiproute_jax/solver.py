@@ -8,6 +8,7 @@ float64) and validates it against the obstacles with shapely.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 import time
@@ -24,7 +25,7 @@ from .land import empty_land
 from .moves import Context
 from .polish import polish_routes
 from .problem import Problem, warn_if_ill_posed
-from .route import densify, pad_route, straight_route
+from .route import densify, pad_route, split_long, straight_route
 from .sharding import GroupSharding, usable_devices
 from .tempering import (
     Schedule,
@@ -322,7 +323,10 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
             bump_nm=placement.by_group(jnp.asarray(bump_nm, jnp.float32)),
             guided_fraction=jnp.float32(opt.guided_fraction),
             bump_fraction=jnp.float32(opt.bump_fraction),
-            max_leg_nm=jnp.float32(2.0 * spacing),
+            # Moves may stretch a leg to 3 L_d so the split rule (above 2 L_d)
+            # can fire at the next adaptation; best routes are split before the
+            # polish, which holds legs to 2 L_d.
+            max_leg_nm=jnp.float32(3.0 * spacing),
         )
         tr = time.perf_counter()
         state, stats = tempering_round(state, schedule, context, config.kernel_part(), model, has_land)
@@ -365,6 +369,8 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     best_points = np.asarray(state.best_points).reshape(P, R * K, capacity, 2)[np.arange(P), pick]
     best_counts = np.asarray(state.best_count).reshape(P, R * K)[np.arange(P), pick]
     energies = best_energy[np.arange(P), pick]
+    best_points, best_counts = _split_routes(jnp.asarray(best_points, jnp.float32), jnp.asarray(best_counts), jnp.float32(spacing), model)
+    best_points, best_counts = np.asarray(best_points), np.asarray(best_counts)
     if opt.polish and opt.polish_steps > 0:
         tp = time.perf_counter()
         problem_context = Context(params=jax.tree_util.tree_map(jnp.asarray, params), field=field, land=context.land)
@@ -393,6 +399,12 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     for route, (r, _, _) in zip(routes, combos):
         route[0], route[-1] = initial[r][0], initial[r][-1]  # start and end exact
     return BatchOutcome(points=routes, energies=energies, diagnostics=diagnostics, evaluations=proposals + exact)
+
+
+@functools.partial(jax.jit, static_argnames=("model",))
+def _split_routes(points, counts, spacing, model):
+    """The paper's split rule on final routes: no reported leg is longer than 2 L_d."""
+    return jax.vmap(lambda p, c: split_long(p, c, spacing, model.geometry))(points, counts)
 
 
 def check_endpoints(problem: Problem) -> None:
