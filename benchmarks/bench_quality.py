@@ -18,11 +18,12 @@ Cases (benchmarks/common.py ``make_case``), each with a known optimum S_opt:
    limit), so a second reference, Powell with every leg <= 10 nm (and any run
    within that cap), is given too, with each solver's gap to it and its
    longest leg.
-3. ``islands``: alpha = 1, zero waves, three islands across A-B; S_opt = the
-   exact visibility-graph shortest path / u.
+3. ``islands``: alpha = 1, zero waves, two islands (a square and a hexagon;
+   ``--islands 3`` adds a rotated square, and doubles the project's time)
+   across A-B; S_opt = the exact visibility-graph shortest path / u.
 4. ``sheltered``: beam, alpha = 0.5, one island, strong waves north of it;
    S_opt = the best of a long project run (48 rounds), dual annealing and the
-   paper's SA run for 15 s without a target, and every run of this benchmark.
+   paper's SA run for 10 s without a target, and every run of this benchmark.
 
 The project: ``solve`` with its default settings, one fresh Python process
 per seed (wall from the call, JAX compilation included); the time to target
@@ -110,7 +111,7 @@ def known_optimum(case, quick, seeds, time_limit):
                                  f"{time.perf_counter() - t0:.0f} s)"}
         return best, text, extras
     if case.name == "sheltered":
-        long_limit = 2.0 if quick else max(15.0, time_limit)
+        long_limit = 2.0 if quick else max(10.0, time_limit)
         values = {}
         if not quick:
             run = timed_solve(case.with_optimiser(rounds=LONG_ROUNDS), seed=100, reference=case.reference)
@@ -125,11 +126,12 @@ def known_optimum(case, quick, seeds, time_limit):
 
 
 def run_case(name, args, seeds):
-    case = make_case(name)
+    overrides = {"islands": args.islands} if name == "islands" else {}
+    case = make_case(name, **overrides)
     S_opt, provenance, extras = known_optimum(case, args.quick, seeds, args.time_limit)
     target = TARGET * S_opt
     records = []  # (solver, seed, S, wall, time_to_target, evaluations, extra)
-    spec = {"case": name}
+    spec = {"case": name, **overrides}
     if args.quick:
         spec["optimiser"] = dict(QUICK_OPTIMISER)
     for run in cold_project_runs(spec, seeds, target=target, warm_repeat=args.warm):
@@ -137,7 +139,8 @@ def run_case(name, args, seeds):
                  "kept_initial": run["kept_initial"],
                  "round_hit": run["round_hit"], "warm_wall_s": run.get("warm_wall_s"),
                  "kernel_gap": abs(run["S"] - run["S_reference"]) / abs(run["S_reference"]),
-                 "max_leg": _max_leg(run["route"])}
+                 "max_leg": _max_leg(run["route"]), "kernel_vs_final": run["kernel_best_vs_final"],
+                 "kernel_round_hit": run["kernel_round_hit"]}
         records.append(("project (solve, defaults)" + (" [quick: 2 short rounds]" if args.quick else ""), run["seed"],
                         run["S_reference"], run["wall_s"], run["time_to_target_s"], run["evaluations"], extra))
     variants = [(b, b, None) for b in BASELINE_NAMES]
@@ -193,6 +196,12 @@ def summarise(case, S_opt, records, n_seeds, extras=None):
                 notes.append(f"{kept}/{len(rs)} returned the initial family route (better than the annealed one)")
             if not all(r[6]["feasible"] for r in rs):
                 notes.append("INFEASIBLE result")
+            below = [r[6]["kernel_vs_final"] for r in rs if r[6]["kernel_vs_final"] is not None]
+            if below and min(below) < -1e-5:
+                notes.append(f"kernel best energy below the returned S by up to {-min(below):.1e} (relative)")
+            missed = [r for r in rs if r[6]["kernel_round_hit"] is not None and r[6]["round_hit"] is None]
+            if missed:
+                notes.append(f"{len(missed)} run(s): kernel best within target, returned route not")
             kernel_gap = max(r[6]["kernel_gap"] for r in rs)
             if kernel_gap > 1e-6:
                 notes.append(f"project S vs reference S differ by {kernel_gap:.1e}")
@@ -229,6 +238,7 @@ def main(argv=None):
     parser.add_argument("--seeds", default=None, help="comma-separated (default 0,1,2; quick: 0)")
     parser.add_argument("--time-limit", type=float, default=None, help="baseline time limit s (default 10; quick: 1.5)")
     parser.add_argument("--cases", default=",".join(ALL_CASES))
+    parser.add_argument("--islands", type=int, default=2, help="islands in the islands case (2: 4 bypass families)")
     parser.add_argument("--warm", action="store_true", help="also time a warm repeat of each project seed")
     args = parser.parse_args(argv)
     seeds = [int(s) for s in (args.seeds or ("0" if args.quick else "0,1,2")).split(",")]

@@ -1,14 +1,14 @@
 """How the cost of `solve` grows with the number of waypoints and with the number of bypass families.
 
 Usage: python benchmarks/bench_scaling.py [--quick] [--markdown PATH] [--lengths 100,200,400,800]
-                                          [--islands 0,1,2,3,4,5] [--rounds-waypoints 24] [--rounds-families 4]
+                                          [--islands 1,2,3,4,5] [--rounds-waypoints 24] [--rounds-families 4]
 
 Axis 1, waypoints: the ``beam`` case (uniform |z| = 1.2 on the beam,
 alpha = 0.88, c* = 0.714) with route length L = 100 .. 800 nm at a fixed
 spacing of 5 nm (the initial straight route has L/5 + 1 points; the optimum
 zigzag is L / c* long, so the final route has about 1.4 times as many).
-Axis 2, families: 0 .. 5 islands strung across A = (0,0) -> B = (100,0)
-(benchmarks/common.py ``island_row``) in the same beam sea, so 1 .. 32
+Axis 2, families: 1 .. 5 islands (0 islands is the L = 100 nm row) strung across A = (0,0) -> B = (100,0)
+(benchmarks/common.py ``island_row``) in the same beam sea, so 2 .. 32
 bypass families anneal in one batch.
 
 Each configuration runs ``solve`` (defaults, except the number of rounds
@@ -54,12 +54,12 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_common_arguments(parser)
     parser.add_argument("--lengths", default=None, help="route lengths nm (default 100,200,400,800; quick 100,200)")
-    parser.add_argument("--islands", default=None, help="islands crossed (default 0,1,2,3,4,5; quick 2)")
+    parser.add_argument("--islands", default=None, help="islands crossed (default 1,2,3,4,5; 0 is the L = 100 row; quick 2)")
     parser.add_argument("--rounds-waypoints", type=int, default=None, help="rounds on the waypoint axis (default 24 = solve's default; quick 4)")
     parser.add_argument("--rounds-families", type=int, default=None, help="rounds on the family axis (default 4; quick 4)")
     args = parser.parse_args(argv)
     lengths = [float(v) for v in (args.lengths or ("100,200" if args.quick else "100,200,400,800")).split(",")]
-    islands = [int(v) for v in (args.islands or ("2" if args.quick else "0,1,2,3,4,5")).split(",")]
+    islands = [int(v) for v in (args.islands or ("2" if args.quick else "1,2,3,4,5")).split(",")]
     rw = args.rounds_waypoints or (4 if args.quick else 24)
     rf = args.rounds_families or 4
     t0 = time.perf_counter()

@@ -394,9 +394,16 @@ def timed_solve(problem, seed=0, target=None, reference=None) -> dict:
     t_target, round_hit = first_time_at(best_per_round, stamps, t_call, target)
     kept_initial = any(row["name"] == result.best_family and abs(row["S"] - row["initial_S"]) <= 1e-9 * abs(row["initial_S"])
                        for row in result.families)
+    kernel_round_hit = round_hit
+    if target is not None and S > target:
+        # the kernel's best energy was within target but the returned route is not (its legs were
+        # split, or the kernel energy differs from the exact cost): the target was not reached
+        t_target, round_hit = None, None
     if t_target is None and target is not None and S <= target:
         # only the returned route is within target: the polish, or the initial route kept by solve
         t_target, round_hit = wall, ("initial route" if kept_initial else "final")
+    finite = best_per_round[np.isfinite(best_per_round)]
+    kernel_below = float((finite.min() - S) / abs(S)) if finite.size else None
     rounds = max(len(diag.acceptance), 1)
     durations = np.array(stamps["ends"]) - np.array(stamps["starts"])
     return {
@@ -407,6 +414,8 @@ def timed_solve(problem, seed=0, target=None, reference=None) -> dict:
         "wall_s": wall,
         "time_to_target_s": t_target,
         "round_hit": round_hit,
+        "kernel_round_hit": kernel_round_hit,  # first round whose kernel best was within target
+        "kernel_best_vs_final": kernel_below,  # (min kernel best energy - returned S) / |S|; < 0: kernel saw better
         "evaluations": int(result.evaluations),
         "proposals": int(diag.proposals),
         "exact_evaluations": int(diag.exact_evaluations),
@@ -416,6 +425,7 @@ def timed_solve(problem, seed=0, target=None, reference=None) -> dict:
         "round_s": durations.tolist(),  # per compiled round (round 0 includes its compilation)
         "median_round_s": float(np.median(durations[1:])) if durations.size > 1 else None,
         "setup_s": (stamps["first_start"] - t_call) if stamps["first_start"] is not None else None,
+        "round_end_s": [e - t_call for e in stamps["ends"]],  # from the call to the end of each round
         "best_per_round": best_per_round.tolist(),
         "points": int(result.route.shape[0]),
         "family": result.best_family,
@@ -455,17 +465,6 @@ def cold_project_runs(spec: dict, seeds, target=None, warm_repeat=True, timeout=
             raise RuntimeError(f"solve-case failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
         runs.append(json.loads(proc.stdout.strip().splitlines()[-1]))
     return runs
-
-
-def in_process_runs(spec: dict, seeds, target=None) -> list[dict]:
-    """All seeds in this process: the first includes compilation, later ones are warm."""
-    case, problem = _case_from_spec(spec)
-    out = []
-    for i, seed in enumerate(seeds):
-        run = timed_solve(problem, seed=seed, target=target, reference=case.reference)
-        run["cold"] = i == 0
-        out.append(run)
-    return out
 
 
 def _solve_case_main(argv) -> int:
