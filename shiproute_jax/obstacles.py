@@ -135,8 +135,7 @@ def segment_crossings(problem, route) -> list[int]:
     """Indices of segments whose straight line meets the interior of an obstacle."""
     if not problem.obstacles:
         return []
-    union = shapely.union_all(list(problem.obstacles))
-    shapely.prepare(union)
+    union = _prepared_union(problem.obstacles)
     route = np.asarray(route, dtype=float)
     bad = []
     for k in range(route.shape[0] - 1):
@@ -145,6 +144,22 @@ def segment_crossings(problem, route) -> list[int]:
         if shapely.relate_pattern(geometry, union, "T********"):
             bad.append(k)
     return bad
+
+
+_UNIONS: dict = {}
+
+
+def _prepared_union(obstacles):
+    """The union of ``obstacles``, prepared once per obstacle tuple (they are immutable)."""
+    key = id(obstacles)
+    cached = _UNIONS.get(key)
+    if cached is None or cached[0] is not obstacles:
+        union = shapely.union_all(list(obstacles))
+        shapely.prepare(union)
+        cached = (obstacles, union)
+        _UNIONS.clear()
+        _UNIONS[key] = cached
+    return cached[1]
 
 
 def route_clear_exact(problem, route) -> bool:

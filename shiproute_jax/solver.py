@@ -178,17 +178,20 @@ def evaluate_exact(problem: Problem, route, alpha=None, departure_offset=None) -
     from .obstacles import route_clear_exact
 
     route = np.asarray(route, dtype=np.float64)
+    n = route.shape[0]
+    # Padding to a bucket of 64 lets routes of any length share one compile.
+    padded, _ = pad_route(route, int(math.ceil(n / 64.0) * 64))
     model = cost_model(problem)
     with jax.enable_x64(True):
         params = jax.tree_util.tree_map(jnp.asarray, params_for(problem, alpha, departure_offset, np.float64))
-        ev = _evaluate64(jnp.asarray(route), route.shape[0], params, _field_as(problem.field, jnp.float64), model)
+        ev = _evaluate64(jnp.asarray(padded), jnp.int64(n), params, _field_as(problem.field, jnp.float64), model)
         ev = jax.tree_util.tree_map(np.asarray, ev)
     clear = route_clear_exact(problem, route)
     return RouteCost(
         route=route,
-        eta_hours=ev.arrival_hours,
-        leg_length_nm=ev.lengths,
-        leg_cost=ev.leg_cost,
+        eta_hours=ev.arrival_hours[:n],
+        leg_length_nm=ev.lengths[: n - 1],
+        leg_cost=ev.leg_cost[: n - 1],
         S=float(ev.S),
         T=float(ev.T),
         C=float(ev.C),
@@ -198,8 +201,7 @@ def evaluate_exact(problem: Problem, route, alpha=None, departure_offset=None) -
     )
 
 
-def _evaluate64(points, count, params, field, model):
-    return jax.jit(evaluate_route, static_argnames=("model",))(points, count, params, field, model)
+_evaluate64 = jax.jit(evaluate_route, static_argnames=("model",))
 
 
 def default_families(problem: Problem) -> list[tuple[str, np.ndarray]]:
