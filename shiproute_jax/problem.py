@@ -36,6 +36,9 @@ class OptimiserConfig:
       parallel tempering; < 1 anneals it, as the paper cools).
     t_hot, t_cold: hottest and coldest temperature, relative to the initial
       route's cost scale.
+    patience: stop early once no problem's best cost has improved by more
+      than 1e-7 (relative) for this many rounds, after at least a third of
+      the rounds; 0 never stops early.
     """
 
     seed: int = 0
@@ -54,6 +57,7 @@ class OptimiserConfig:
     adapt_ladder: bool = True
     adapt_waypoints: bool = True
     devices: int = 1
+    patience: int = 5
 
     def replace(self, **changes) -> "OptimiserConfig":
         return dataclasses.replace(self, **changes)

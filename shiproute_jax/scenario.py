@@ -450,6 +450,7 @@ OPTIMISER_RULES = {
     "adapt_ladder": _boolean,
     "adapt_waypoints": _boolean,
     "devices": _count(1),
+    "patience": _count(0),
 }
 
 

@@ -363,6 +363,8 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         if bar is not None:
             bar.update(1)
             bar.set_postfix(best=f"{best_history[-1].min():.5g}")
+        if _converged(best_history, opt.patience, config.rounds):
+            break
     if bar is not None:
         bar.close()
 
@@ -407,6 +409,18 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
 def _split_routes(points, counts, spacing, model):
     """The paper's split rule on final routes: no reported leg is longer than 2 L_d."""
     return jax.vmap(lambda p, c: split_long(p, c, spacing, model.geometry))(points, counts)
+
+
+def _converged(history, patience: int, rounds: int) -> bool:
+    """No problem's best improved by more than 1e-7 relative over the last ``patience`` rounds."""
+    if patience <= 0 or len(history) <= max(patience, rounds // 3):
+        return False
+    then, now = history[-1 - patience], history[-1]
+    finite = np.isfinite(then) & np.isfinite(now)
+    if not np.all(np.isfinite(now)):
+        return False
+    gain = np.where(finite, then - now, np.inf)
+    return bool(np.all(gain <= 1e-7 * np.maximum(np.abs(now), 1e-12)))
 
 
 def check_endpoints(problem: Problem) -> None:
