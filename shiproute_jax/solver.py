@@ -285,8 +285,7 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     group_params = jax.tree_util.tree_map(lambda a: jnp.asarray(np.repeat(a, R, axis=0)), params)
     context = Context(params=placement.by_group(group_params), field=placement.everywhere(field), land=placement.everywhere(land))
     ids = np.arange(P) if problem_ids is None else np.asarray(problem_ids)
-    base = jax.random.PRNGKey(seed)
-    group_keys = jnp.stack([jax.random.fold_in(jax.random.fold_in(base, int(i)), r) for i in ids for r in range(R)])
+    group_keys = _group_keys(seed, jnp.asarray(np.repeat(ids, R), jnp.uint32), jnp.asarray(np.tile(np.arange(R), len(ids)), jnp.uint32))
     group_points = np.broadcast_to(np.repeat(points, R, axis=0)[:, None], (G, K, capacity, 2))
     group_counts = np.broadcast_to(np.repeat(counts, R)[:, None], (G, K))
 
@@ -409,6 +408,13 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
 def _split_routes(points, counts, spacing, model):
     """The paper's split rule on final routes: no reported leg is longer than 2 L_d."""
     return jax.vmap(lambda p, c: split_long(p, c, spacing, model.geometry))(points, counts)
+
+
+@jax.jit
+def _group_keys(seed, problem_ids, replicas):
+    """One key per group from (seed, problem id, replica): independent of the batch's layout."""
+    base = jax.random.PRNGKey(seed)
+    return jax.vmap(lambda i, r: jax.random.fold_in(jax.random.fold_in(base, i), r))(problem_ids, replicas)
 
 
 def _converged(history, patience: int, rounds: int) -> bool:

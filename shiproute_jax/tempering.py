@@ -273,6 +273,7 @@ def build_chains(points, count, spacing, context: Context, model: CostModel, has
     return make(points, count, context)
 
 
+@jax.jit
 def init_state(group_keys, chains: Chain) -> TemperingState:
     """The batch state for ``chains`` (leading ``(G, K)``), chain ``k`` at level ``k``.
 
@@ -294,6 +295,7 @@ def init_state(group_keys, chains: Chain) -> TemperingState:
     )
 
 
+@jax.jit
 def replace_chains(state: TemperingState, chains: Chain) -> TemperingState:
     """Swap in re-adapted chains, keeping each slot's best route so far."""
     better = chains.feasible & (chains.energy < state.best_energy)
