@@ -85,3 +85,16 @@ def test_demo_route_crosses_no_land_of_the_shipped_coastline(tmp_path):
         assert not shapely.relate_pattern(LineString([a, b]), land, "T********")
     # Thessaloniki and Agios Nikolaos lie on GSHHS-h land: both were snapped.
     assert {s["point"] for s in result["snapped"]} == {"start", "end"}
+
+
+def test_fig2_small_obstacle_traps_one_route_and_the_families_find_the_shorter_side():
+    obstacle = box(45, -3, 52, 6)  # its south side is the shorter way round
+    problem = create_problem([0, 0], [100, 0], wave=[0, 0], speed=10, alpha=1.0, spacing=5.0, obstacles=[obstacle],
+                             optimiser=QUICK)
+    _, exact = visibility_shortest_path(problem.start, problem.end, problem.obstacles)
+    trapped = solve(problem.replace(families=(("north", np.array([[0, 0], [48, 25], [100, 0]])),)), seed=0)
+    assert trapped.feasible and np.min(trapped.route[1:-1, 1]) > 0  # stays on the side it started
+    assert trapped.cost["length_nm"] > exact * 1.004
+    full = solve(problem, seed=0)
+    assert full.initial_routes == 2 and full.cost["length_nm"] == pytest.approx(exact, rel=1e-3)
+    assert np.max(full.route[:, 1]) <= 1e-9  # the south side
