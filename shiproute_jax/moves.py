@@ -39,7 +39,7 @@ class Chain(NamedTuple):
     count: jax.Array  # () int
     evaluation: RouteEvaluation
     energy: jax.Array  # () exact S plus the land penalty, +inf outside the field
-    feasible: jax.Array  # () bool: inside the field and provably clear of land
+    feasible: jax.Array  # () bool: inside the field, legs within the split limit (land is penalised)
 
 
 class Context(NamedTuple):
@@ -59,7 +59,10 @@ def make_chain(points, count, context: Context, model: CostModel, has_land: bool
     energy = jnp.where(evaluation.inside, evaluation.S + context.land.weight * shortfall, jnp.inf)
     if max_leg is not None:
         energy = jnp.where(jnp.max(evaluation.lengths) <= max_leg, energy, jnp.inf)
-    return Chain(points, count, evaluation, energy, evaluation.inside & (shortfall <= 0))
+    # Best routes are tracked by penalised energy: a coast the raster cannot
+    # resolve (a port in a narrow gulf) must not freeze the record. Land is
+    # validated exactly with shapely before anything is reported.
+    return Chain(points, count, evaluation, energy, jnp.isfinite(energy))
 
 
 def metropolis(key, delta, temperature):
