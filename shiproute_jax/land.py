@@ -98,26 +98,6 @@ def route_shortfall(points, count, land: LandRaster):
     return jnp.sum(jnp.where(real, shortfall, 0.0))
 
 
-def segments_clear(a, b, land: LandRaster, geometry):
-    """For segments ``a[..., 2] -> b[..., 2]``: True where provably clear of land."""
-    del geometry  # probes are spaced in coordinates; the metric sizes the gap
-    fractions = jnp.linspace(0.0, 1.0, PROBES_PER_SEGMENT)
-    probes = a[..., None, :] + fractions[:, None] * (b - a)[..., None, :]
-    step = (b - a) * land.metric / (PROBES_PER_SEGMENT - 1)
-    half_gap = 0.5 * jnp.sqrt(jnp.sum(step * step, axis=-1))
-    offsets = (probes[..., None, :] - land.ports) * land.metric
-    near_port = jnp.any(jnp.sum(offsets * offsets, axis=-1) < land.port_radius_nm**2, axis=-1)
-    margin = _bilinear(land, probes) - half_gap[..., None] - land.error_nm
-    return jnp.all((margin > 0) | near_port, axis=-1)
-
-
-def route_clear(points, count, land: LandRaster, geometry):
-    """True when every real segment of the padded route is provably clear."""
-    clear = segments_clear(points[:-1], points[1:], land, geometry)
-    real = jnp.arange(points.shape[0] - 1) < count - 1
-    return jnp.all(clear | ~real)
-
-
 def _metric(geometry_name: str, y: np.ndarray) -> np.ndarray:
     if geometry_name == "sphere":
         # The smallest east-west scale over the raster keeps the bound conservative.

@@ -289,7 +289,6 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     group_points = np.broadcast_to(np.repeat(points, R, axis=0)[:, None], (G, K, capacity, 2))
     group_counts = np.broadcast_to(np.repeat(counts, R)[:, None], (G, K))
 
-    t0 = time.perf_counter()
     spacing = problem.spacing
     group_points, group_counts = placement.by_group((jnp.asarray(group_points, jnp.float32), jnp.asarray(group_counts)))
     chains = build_chains(group_points, group_counts, jnp.float32(spacing), context, model, has_land)
@@ -397,7 +396,6 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         compile_seconds=compile_seconds,
         kernel_seconds=kernel_seconds,
     )
-    del t0
     routes = [best_points[p, : int(best_counts[p])].astype(np.float64) for p in range(P)]
     for route, (r, _, _) in zip(routes, combos):
         route[0], route[-1] = initial[r][0], initial[r][-1]  # start and end exact

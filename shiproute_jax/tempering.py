@@ -33,8 +33,6 @@ from .moves import Chain, Context, bump_move, make_chain, single_move, sweep_mov
 from .route import adapt_waypoints
 
 MOVE_KINDS = ("sweep", "single")
-TARGET_ACCEPTANCE = 0.3
-TARGET_BUMP_ACCEPTANCE = 0.2
 
 
 @dataclass(frozen=True)
