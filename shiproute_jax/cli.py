@@ -34,6 +34,7 @@ def _build_parser() -> argparse.ArgumentParser:
         p.add_argument("--snap", action="store_true", help="move a start or end on land to the nearest open water")
         p.add_argument("--quiet", "-q", action="store_true", help="no progress bar, no summary")
         p.add_argument("--verbose", "-v", action="store_true", help="print a summary of the optimiser's diagnostics")
+        p.add_argument("--ensemble", help="for a field with ensemble members: mean (expected cost), worst, or a member index")
 
     def add_exports(p):
         p.add_argument("--geojson", type=pathlib.Path, help="write the route as a GeoJSON FeatureCollection")
@@ -54,7 +55,8 @@ def _build_parser() -> argparse.ArgumentParser:
 
     sweep = sub.add_parser("sweep", help="solve for many alphas in one batch")
     sweep.add_argument("scenario", type=pathlib.Path)
-    sweep.add_argument("--alpha", required=True, help="comma-separated alphas, e.g. 0.1,0.5,0.9")
+    sweep.add_argument("--alpha", help="comma-separated alphas, e.g. 0.1,0.5,0.9")
+    sweep.add_argument("--members", help="solve each ensemble member alone, in one batch: all, or indices such as 0,3,5")
     sweep.add_argument("--out", type=pathlib.Path, required=True)
     sweep.add_argument("--plot", type=pathlib.Path, help="write a PNG of the Pareto front and routes")
     add_run_options(sweep)
@@ -89,7 +91,14 @@ def _load_problem(args):
         import dataclasses
 
         scenario = dataclasses.replace(scenario, obstacles=dataclasses.replace(scenario.obstacles, snap=True))
-    return problem_from_scenario(scenario)
+    problem = problem_from_scenario(scenario)
+    mode = getattr(args, "ensemble", None)
+    if mode is not None:
+        from .problem import with_ensemble
+
+        mode = int(mode) if mode.strip().isdigit() else mode.strip()
+        problem = with_ensemble(problem, mode, problem.member_weights, origin=f"--ensemble {args.ensemble}")
+    return problem
 
 
 def _say(args, message: str) -> None:
@@ -209,20 +218,38 @@ def _parse_alphas(text: str):
     return values
 
 
-def cmd_sweep(args) -> int:
-    from .studies import sweep_alpha
+def _parse_members(text: str, problem) -> list[int] | None:
+    if text.strip() == "all":
+        return None
+    members = []
+    for item in text.split(","):
+        if not item.strip().isdigit():
+            raise ShiprouteError(f"--members: {item.strip()!r} is not a member index (or say all)")
+        members.append(int(item))
+    return members
 
-    alphas = _parse_alphas(args.alpha)
+
+def cmd_sweep(args) -> int:
+    from .studies import sweep_alpha, sweep_members
+
+    if (args.alpha is None) == (args.members is None):
+        raise ShiprouteError("sweep: give exactly one of --alpha A1,A2,... or --members all|I1,I2,...")
     problem = _load_problem(args)
     t0 = time.perf_counter()
-    sweep = sweep_alpha(problem, alphas, seed=args.seed, progress=not args.quiet)
+    if args.alpha is not None:
+        alphas = _parse_alphas(args.alpha)
+        sweep = sweep_alpha(problem, alphas, seed=args.seed, progress=not args.quiet)
+        what = f"{len(alphas)} alphas"
+    else:
+        sweep = sweep_members(problem, _parse_members(args.members, problem), seed=args.seed, progress=not args.quiet)
+        what = f"{len(sweep.entries)} ensemble members"
     payload = {"results": sweep.results_json(), "wall_seconds": time.perf_counter() - t0}
     _write_json(args.out, payload)
     if args.plot:
         from .plotting import sweep_plot
 
         sweep_plot(problem, payload["results"], args.plot)
-    _say(args, f"{len(alphas)} alphas solved in {payload['wall_seconds']:.1f} s")
+    _say(args, f"{what} solved in {payload['wall_seconds']:.1f} s")
     return 0
 
 

@@ -25,6 +25,7 @@ from .field import Field, FieldLayout, sample
 from .geometry import Plane, Sphere
 
 COMFORT_MODELS = ("linear", "beam")
+ENSEMBLE_MODES = ("mean", "worst")
 
 
 class CostParams(NamedTuple):
@@ -32,6 +33,9 @@ class CostParams(NamedTuple):
 
     alpha: weight of time, in [0, 1]. speed: knots. Zw, Zv: (2, 2) response
     tensors. departure_offset: hours from the field's time origin to departure.
+    member_weights: ``(M,)`` for an ensemble field, the probability of each
+      member (they sum to 1; a one-hot vector selects one member); None for a
+      deterministic field.
     """
 
     alpha: jax.Array
@@ -39,6 +43,7 @@ class CostParams(NamedTuple):
     Zw: jax.Array
     Zv: jax.Array
     departure_offset: jax.Array
+    member_weights: jax.Array | None = None
 
 
 def make_params(alpha, speed, Zw=None, Zv=None, departure_offset=0.0, dtype=jnp.float32) -> CostParams:
@@ -78,15 +83,35 @@ class ConstantSpeed:
 
 @dataclass(frozen=True)
 class CostModel:
-    """Static choices of the cost: geometry, comfort model, field layout."""
+    """Static choices of the cost: geometry, comfort model, field layout.
+
+    ensemble: for a field with ensemble members (``layout.members > 1``), how
+      the members' costs combine into the one cost that is optimised:
+      ``"mean"``, the expected cost under ``CostParams.member_weights``, or
+      ``"worst"``, the largest cost over the members of non-zero weight.
+    """
 
     geometry: Plane | Sphere
     comfort: str
     layout: FieldLayout
     speed_model: ConstantSpeed = ConstantSpeed()
+    ensemble: str = "mean"
 
     def comfort_fn(self):
         return _COMFORT[self.comfort]
+
+    def leg_comfort(self, z, tangents, lengths):
+        """Comfort of legs; ``z`` may carry a member axis before its last (``(..., M, 2)``)."""
+        if z.ndim == tangents.ndim + 1:
+            tangents, lengths = tangents[..., None, :], lengths[..., None]
+        return self.comfort_fn()(z, tangents, lengths)
+
+
+def combine_members(member_values, weights, mode: str):
+    """One number from per-member values ``(..., M)``: weighted mean, or max over weighted members."""
+    if mode == "worst":
+        return jnp.max(jnp.where(weights > 0, member_values, -jnp.inf), axis=-1)
+    return jnp.sum(member_values * weights, axis=-1)
 
 
 class RouteEvaluation(NamedTuple):
@@ -98,16 +123,18 @@ class RouteEvaluation(NamedTuple):
     lengths: jax.Array  # (n-1,) nm
     tangents: jax.Array  # (n-1, 2)
     arrival_hours: jax.Array  # (n,) hours since departure at each waypoint
-    z: jax.Array  # (n-1, 2) response vector at each segment's first waypoint
-    z_rate: jax.Array  # (n-1, 2) its time derivative, per hour
+    z: jax.Array  # (n-1, 2) response vector at each segment's first waypoint; (n-1, M, 2) for an ensemble
+    z_rate: jax.Array  # its time derivative, per hour (same shape)
     leg_hours: jax.Array  # (n-1,)
-    leg_comfort: jax.Array  # (n-1,)
+    leg_comfort: jax.Array  # (n-1,) (ensemble: weighted mean over members, or the worst member's)
     leg_cost: jax.Array  # (n-1,) alpha * hours + (1 - alpha) * comfort
     inside: jax.Array  # () bool: every used sample inside the field
     T: jax.Array
     C: jax.Array
     S: jax.Array
     length: jax.Array
+    member_leg_comfort: jax.Array  # (n-1, M) comfort of each leg in each member (M = 1 if deterministic)
+    member_S: jax.Array  # (M,) the cost of the route in each member
 
 
 def response_vector(values, params: CostParams, has_wind: bool):
@@ -142,11 +169,26 @@ def evaluate_route(points, count, params: CostParams, field: Field, model: CostM
     leg_hours = model.speed_model.segment_hours(lengths, params, None)
     arrival = jnp.concatenate([jnp.zeros((1,), leg_hours.dtype), jnp.cumsum(leg_hours)])
     z, z_rate, inside = sample_response(field, model, params, points[:-1], arrival[:-1])
-    leg_comfort = jnp.where(mask, model.comfort_fn()(z, tangents, lengths), 0.0)
     leg_hours = jnp.where(mask, leg_hours, 0.0)
-    leg_cost = params.alpha * leg_hours + (1.0 - params.alpha) * leg_comfort
     T = jnp.sum(leg_hours)
-    C = jnp.sum(leg_comfort)
+    alpha = params.alpha
+    if model.layout.members > 1:
+        member_leg_comfort = jnp.where(mask[:, None], model.leg_comfort(z, tangents, lengths), 0.0)
+        member_C = jnp.sum(member_leg_comfort, axis=0)
+        member_S = alpha * T + (1.0 - alpha) * member_C
+        weights = params.member_weights
+        if model.ensemble == "worst":
+            worst = jnp.argmax(jnp.where(weights > 0, member_S, -jnp.inf))
+            leg_comfort = member_leg_comfort[:, worst]
+        else:
+            leg_comfort = member_leg_comfort @ weights
+        S = combine_members(member_S, weights, model.ensemble)
+    else:
+        leg_comfort = jnp.where(mask, model.leg_comfort(z, tangents, lengths), 0.0)
+        member_leg_comfort = leg_comfort[:, None]
+        S = alpha * T + (1.0 - alpha) * jnp.sum(leg_comfort)
+        member_S = S[None]
+    leg_cost = alpha * leg_hours + (1.0 - alpha) * leg_comfort
     return RouteEvaluation(
         lengths=lengths,
         tangents=tangents,
@@ -158,9 +200,11 @@ def evaluate_route(points, count, params: CostParams, field: Field, model: CostM
         leg_cost=leg_cost,
         inside=jnp.all(inside | ~mask),
         T=T,
-        C=C,
-        S=params.alpha * T + (1.0 - params.alpha) * C,
+        C=jnp.sum(leg_comfort),
+        S=S,
         length=jnp.sum(jnp.where(mask, lengths, 0.0)),
+        member_leg_comfort=member_leg_comfort,
+        member_S=member_S,
     )
 
 
@@ -170,10 +214,9 @@ def route_cost(points, count, params, field, model):
 
 
 def comfort_time_sensitivity(evaluation: RouteEvaluation, model: CostModel):
-    """Per segment, d(comfort)/d(arrival time) with the route frozen (per hour)."""
-    comfort = model.comfort_fn()
+    """Per segment, d(comfort)/d(arrival time) with the route frozen (per hour; ``(n-1, M)`` for an ensemble)."""
     _, rate = jax.jvp(
-        lambda z: comfort(z, evaluation.tangents, evaluation.lengths),
+        lambda z: model.leg_comfort(z, evaluation.tangents, evaluation.lengths),
         (evaluation.z,),
         (evaluation.z_rate,),
     )

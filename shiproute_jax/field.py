@@ -25,7 +25,9 @@ class Field(NamedTuple):
       hours: ``(nt,)`` strictly ascending, hours from the field's reference
         time (see ``field_loading.LoadedField``). ``nt == 1`` means steady.
       values: ``(nt, ny, nx, C)`` with ``C`` = 2 (waves only, m) or 4 (waves
-        then wind, m/s); vectors as (east, north) components, no NaN.
+        then wind, m/s); vectors as (east, north) components, no NaN. An
+        ensemble forecast stacks its members in front: ``(M, nt, ny, nx, C)``;
+        sampling then returns every member at once (``(M, C)`` per sample).
     """
 
     x: np.ndarray
@@ -39,7 +41,12 @@ class Field(NamedTuple):
 
     @property
     def steady(self) -> bool:
-        return self.values.shape[0] == 1
+        return self.values.shape[-4] == 1
+
+    @property
+    def members(self) -> int:
+        """Ensemble members stacked in ``values`` (1 for a deterministic field)."""
+        return self.values.shape[0] if np.ndim(self.values) == 5 else 1
 
 
 class FieldLayout(NamedTuple):
@@ -50,6 +57,7 @@ class FieldLayout(NamedTuple):
     uniform_t: bool
     steady: bool
     has_wind: bool
+    members: int = 1  # > 1: values carry a leading ensemble-member axis
 
 
 def _is_uniform(axis: np.ndarray) -> bool:
@@ -66,8 +74,9 @@ def field_layout(field: Field) -> FieldLayout:
         uniform_x=_is_uniform(field.x),
         uniform_y=_is_uniform(field.y),
         uniform_t=_is_uniform(field.hours),
-        steady=field.values.shape[0] == 1,
-        has_wind=field.values.shape[-1] == 4,
+        steady=field.steady,
+        has_wind=field.has_wind,
+        members=field.members,
     )
 
 
@@ -112,12 +121,19 @@ def _bilinear(values, it, ix, iy, fx, fy):
     """Bilinear interpolation of ``values[(nt, ny, nx, C)]`` in time slice ``it``.
 
     Indexing all axes at once matters: under ``vmap`` a slice ``values[it]``
-    would gather a whole slab per sample.
+    would gather a whole slab per sample. An ensemble's ``(M, nt, ny, nx, C)``
+    gives ``(M, C)``: one gather fetches every member.
     """
-    v00 = values[it, iy, ix]
-    v01 = values[it, iy, ix + 1]
-    v10 = values[it, iy + 1, ix]
-    v11 = values[it, iy + 1, ix + 1]
+    if values.ndim == 5:
+        v00 = values[:, it, iy, ix]
+        v01 = values[:, it, iy, ix + 1]
+        v10 = values[:, it, iy + 1, ix]
+        v11 = values[:, it, iy + 1, ix + 1]
+    else:
+        v00 = values[it, iy, ix]
+        v01 = values[it, iy, ix + 1]
+        v10 = values[it, iy + 1, ix]
+        v11 = values[it, iy + 1, ix + 1]
     bottom = v00 + fx * (v01 - v00)
     top = v10 + fx * (v11 - v10)
     return bottom + fy * (top - bottom)
@@ -133,8 +149,8 @@ def sample(field: Field, layout: FieldLayout, position, hours):
       hours: time in hours on the field's own time axis.
 
     Returns:
-      ``(values, rate, inside)``: the ``(C,)`` sampled channels, their time
-      derivative ``(C,)`` per hour (zero for a steady field), and whether the
+      ``(values, rate, inside)``: the ``(C,)`` sampled channels (``(M, C)``
+      for an ensemble), their time derivative of the same shape, per hour (zero for a steady field), and whether the
       sample lies inside the field's extent in space and time.
     """
     ix, fx, inside_x = _bracket(field.x, position[0], layout.uniform_x)

@@ -24,6 +24,7 @@ from .cost import (
     CostModel,
     CostParams,
     RouteEvaluation,
+    combine_members,
     comfort_time_sensitivity,
     evaluate_route,
     sample_response,
@@ -85,29 +86,30 @@ def _directions(key, evaluation, capacity, guided_fraction):
     """Random directions, or +-z at each waypoint with probability ``guided_fraction``."""
     key_phi, key_guided, key_sign = jax.random.split(key, 3)
     random_phi = jax.random.uniform(key_phi, (capacity,), maxval=2 * jnp.pi)
-    z = jnp.concatenate([evaluation.z, evaluation.z[-1:]], axis=0)
+    z = evaluation.z if evaluation.z.ndim == 2 else evaluation.z.mean(axis=1)  # an ensemble: the members' mean
+    z = jnp.concatenate([z, z[-1:]], axis=0)
     sign = jnp.where(jax.random.bernoulli(key_sign, 0.5, (capacity,)), 0.0, jnp.pi)
     guided_phi = jnp.arctan2(z[:, 1], z[:, 0]) + sign
     guided = jax.random.bernoulli(key_guided, guided_fraction, (capacity,))
     return jnp.where(guided, guided_phi, random_phi)
 
 
-def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction, context: Context, model: CostModel, has_land: bool, max_leg=None):
-    """Red-black waypoint shifts for all interior waypoints ``k % 2 == parity``."""
+def shift_deltas(chain: Chain, proposal, context: Context, model: CostModel, has_land: bool, max_leg=None):
+    """``(n,)`` energy change of moving each waypoint ``k`` alone to ``proposal[k]``.
+
+    Segment ``k-1`` keeps its sample ``z_{k-1}``; segment ``k`` is sampled anew
+    at the moved waypoint at its shifted arrival time; later arrival times
+    shift too, which a first-order correction accounts for in a time-varying
+    field. For an ensemble the members' changes are combined as the cost is
+    (mean or worst), so in a steady field the change is exact. ``inf`` where
+    the moved waypoint leaves the field or a leg exceeds ``max_leg``.
+    """
     points, ev = chain.points, chain.evaluation
     capacity = points.shape[0]
     params = context.params
-    key_dir, key_len, key_acc = jax.random.split(key, 3)
-    phi = _directions(key_dir, ev, capacity, guided_fraction)
-    distance = step_nm * jax.random.normal(key_len, (capacity,))
-    proposal = model.geometry.displace(points, distance, phi)
-
     index = jnp.arange(capacity)
-    movable = _interior(chain.count, capacity) & (index % 2 == parity)
     before = points[jnp.maximum(index - 1, 0)]
     after = points[jnp.minimum(index + 1, capacity - 1)]
-    # Segment k-1 keeps its sample z_{k-1}; segment k is sampled anew at the
-    # moved waypoint, at its (shifted) arrival time.
     d_in, t_in = model.geometry.segment(before, proposal)
     d_out, t_out = model.geometry.segment(proposal, after)
     old_d_in = jnp.concatenate([ev.lengths[:1] * 0, ev.lengths])
@@ -119,20 +121,32 @@ def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction,
     old_hours_out = model.speed_model.segment_hours(old_d_out, params, None)
     arrival = ev.arrival_hours + hours_in - old_hours_in
     z_out, _, inside = sample_response(context.field, model, params, proposal, arrival)
-    comfort = model.comfort_fn()
     alpha = params.alpha
-    new_cost = alpha * (hours_in + hours_out) + (1 - alpha) * (comfort(z_in, t_in, d_in) + comfort(z_out, t_out, d_out))
-    leg = ev.leg_cost
+    ensemble = model.layout.members > 1
+    # Per-member quantities carry a trailing member axis (capacity, M).
+    member = (lambda a: a[:, None]) if ensemble else (lambda a: a)
+    comfort_new = model.leg_comfort(z_in, t_in, d_in) + model.leg_comfort(z_out, t_out, d_out)
+    new_cost = member(alpha * (hours_in + hours_out)) + (1 - alpha) * comfort_new
+    if ensemble:
+        leg = alpha * ev.leg_hours[:, None] + (1 - alpha) * ev.member_leg_comfort
+    else:
+        leg = ev.leg_cost
     old_cost = jnp.concatenate([leg[:1] * 0, leg]) + jnp.concatenate([leg, leg[-1:] * 0])
     if model.layout.steady:
         time_correction = 0.0
     else:
-        sensitivity = jnp.where(jnp.arange(capacity - 1) < chain.count - 1, comfort_time_sensitivity(ev, model), 0.0)
-        later = jnp.cumsum(sensitivity[::-1])[::-1]  # later[k] = sum_{j >= k}
-        later_than = jnp.concatenate([later[1:], jnp.zeros((2,), later.dtype)])  # sum_{j > k}
+        real = jnp.arange(capacity - 1) < chain.count - 1
+        sensitivity = jnp.where(member(real), comfort_time_sensitivity(ev, model), 0.0)
+        later = jnp.cumsum(sensitivity[::-1], axis=0)[::-1]  # later[k] = sum_{j >= k}
+        later_than = jnp.concatenate([later[1:], jnp.zeros((2,) + later.shape[1:], later.dtype)])  # sum_{j > k}
         shift = hours_in + hours_out - old_hours_in - old_hours_out
-        time_correction = (1 - alpha) * shift * later_than
+        time_correction = (1 - alpha) * member(shift) * later_than
     delta = new_cost - old_cost + time_correction
+    if ensemble:
+        # Each shift is judged on its own: the combined cost after moving
+        # waypoint k alone, from every member's change (exact for "worst" too).
+        weights = params.member_weights
+        delta = combine_members(ev.member_S + delta, weights, model.ensemble) - combine_members(ev.member_S, weights, model.ensemble)
     if has_land:
         land = context.land
         new_short = segments_shortfall(before, proposal, land) + segments_shortfall(proposal, after, land)
@@ -140,7 +154,20 @@ def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction,
         delta = delta + land.weight * (new_short - old_short)
     if max_leg is not None:
         inside = inside & (d_in <= max_leg) & (d_out <= max_leg)
-    delta = jnp.where(inside, delta, jnp.inf)
+    return jnp.where(inside, delta, jnp.inf)
+
+
+def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction, context: Context, model: CostModel, has_land: bool, max_leg=None):
+    """Red-black waypoint shifts for all interior waypoints ``k % 2 == parity``."""
+    points, ev = chain.points, chain.evaluation
+    capacity = points.shape[0]
+    key_dir, key_len, key_acc = jax.random.split(key, 3)
+    phi = _directions(key_dir, ev, capacity, guided_fraction)
+    distance = step_nm * jax.random.normal(key_len, (capacity,))
+    proposal = model.geometry.displace(points, distance, phi)
+
+    movable = _interior(chain.count, capacity) & (jnp.arange(capacity) % 2 == parity)
+    delta = shift_deltas(chain, proposal, context, model, has_land, max_leg)
     accept = movable & metropolis(key_acc, delta, temperature)
     new_points = jnp.where(accept[:, None], proposal, points)
     new_chain = make_chain(new_points, chain.count, context, model, has_land, max_leg)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field as dataclass_field
 
 import numpy as np
 
-from .cost import COMFORT_MODELS
+from .cost import COMFORT_MODELS, ENSEMBLE_MODES
 from .errors import ShiprouteError
 from .field import Field, uniform_field
 from .geometry import make_geometry
@@ -70,6 +70,13 @@ class Problem:
     Coordinates follow SPEC section 1 (plane: nm; sphere: lon/lat degrees).
     ``obstacles`` are shapely polygons already grown by the clearance.
     ``families`` are named initial polylines (at least the straight route).
+
+    Ensembles: ``member_values[(M, nt, ny, nx, C)]`` holds every member of a
+    field with a ``member``/``number`` dimension (``field`` is then the member
+    the deterministic path uses, member 0 unless one was chosen). With
+    ``ensemble`` "mean" the solver minimises the expected cost over the
+    members (weighted by ``member_weights``, equal by default); with "worst",
+    the largest cost over them; None uses ``field`` alone.
     """
 
     geometry: str
@@ -93,6 +100,36 @@ class Problem:
     member_values: np.ndarray | None = None
     families: tuple = dataclass_field(default=())
     land: object = None
+    ensemble: str | None = None
+    member_weights: np.ndarray | None = None
+
+    @property
+    def members(self) -> int:
+        """Ensemble members the optimised cost combines (1 when deterministic)."""
+        if self.ensemble is None or self.member_values is None:
+            return 1
+        return int(self.member_values.shape[0])
+
+    def kernel_field(self) -> Field:
+        """The field the cost is computed on: every member stacked, for an ensemble objective."""
+        if self.members == 1:
+            return self.field
+        return Field(self.field.x, self.field.y, self.field.hours, self.member_values)
+
+    def weights(self) -> np.ndarray | None:
+        """``(M,)`` member probabilities (summing to 1), or None when deterministic."""
+        if self.members == 1:
+            return None
+        if self.member_weights is None:
+            return np.full((self.members,), 1.0 / self.members)
+        return np.asarray(self.member_weights, dtype=np.float64)
+
+    def with_ensemble(self, mode, weights=None) -> "Problem":
+        """The problem with another ensemble objective: "mean", "worst", None, or a member index.
+
+        A member index optimises that one member alone (deterministically).
+        """
+        return with_ensemble(self, mode, weights)
 
     @property
     def geometry_object(self):
@@ -126,13 +163,17 @@ def create_problem(
     spacing: float | None = None,
     capacity: int = 256,
     optimiser: OptimiserConfig | dict | None = None,
+    ensemble=None,
+    member_weights=None,
 ) -> Problem:
     """Build a :class:`Problem` from Python objects (the notebook API).
 
     ``field`` may be an ``xarray.Dataset``, a NetCDF path or a
     :class:`~shiproute_jax.field.Field`; or give a uniform ``wave`` (and
     ``wind``) vector. ``obstacles`` is a list of shapely polygons or a
-    GeoJSON path.
+    GeoJSON path. For a field with ensemble members, ``ensemble`` chooses
+    what is optimised: "mean" (the expected cost; the default), "worst", or a
+    member index (see :meth:`Problem.with_ensemble`).
     """
     from .field_loading import load_field
 
@@ -175,11 +216,36 @@ def create_problem(
         optimiser=optimiser or OptimiserConfig(),
         member_values=member_values,
     )
+    if member_values is not None or ensemble is not None:
+        problem = with_ensemble(problem, "mean" if ensemble is None else ensemble, member_weights)
     if obstacles is not None:
         from .obstacles import attach_obstacles
 
         problem = attach_obstacles(problem, obstacles, clearance=clearance, snap=snap)
     return problem
+
+
+def with_ensemble(problem: Problem, mode, weights=None, origin: str | None = None) -> Problem:
+    """See :meth:`Problem.with_ensemble`; errors name ``origin`` (the scenario) when given."""
+    where = f"{origin}: " if origin else ""
+    members = None if problem.member_values is None else int(problem.member_values.shape[0])
+    if mode is None:
+        return problem.replace(ensemble=None, member_weights=None)
+    if isinstance(mode, (int, np.integer)) and not isinstance(mode, bool):
+        if members is None or not 0 <= int(mode) < members:
+            raise ShiprouteError(f"{where}ensemble member {mode!r} does not exist (the field has {members or 1} member(s))")
+        field = Field(problem.field.x, problem.field.y, problem.field.hours, np.ascontiguousarray(problem.member_values[int(mode)]))
+        return problem.replace(field=field, ensemble=None, member_weights=None)
+    if mode not in ENSEMBLE_MODES:
+        raise ShiprouteError(f"{where}ensemble = {mode!r} is not one of {', '.join(ENSEMBLE_MODES)} or a member index")
+    if members is None:
+        raise ShiprouteError(f"{where}ensemble = {mode!r} needs a field with a member (or number) dimension")
+    if weights is not None:
+        weights = np.asarray(weights, dtype=np.float64).reshape(-1)
+        if weights.shape != (members,) or not np.all(np.isfinite(weights)) or np.any(weights < 0) or weights.sum() <= 0:
+            raise ShiprouteError(f"{where}member weights must be {members} non-negative numbers, not all zero")
+        weights = weights / weights.sum()
+    return problem.replace(ensemble=mode, member_weights=weights)
 
 
 def _datetime(value):
@@ -218,6 +284,10 @@ def problem_from_scenario(scenario) -> Problem:
         source=scenario.source,
         member_values=loaded.member_values,
     )
+    spec = scenario.field
+    if problem.member_values is not None or getattr(spec, "ensemble", None) is not None:
+        mode = "mean" if getattr(spec, "ensemble", None) is None else spec.ensemble
+        problem = with_ensemble(problem, mode, getattr(spec, "member_weights", None), origin=scenario.source)
     if scenario.obstacles is not None:
         from .obstacles import attach_obstacles, obstacles_from_spec
 
@@ -239,7 +309,7 @@ def linear_ill_posed(problem: Problem) -> bool:
     """True when, for the linear model, some leg can have negative cost (SPEC 4)."""
     if problem.comfort_model != "linear" or problem.alpha >= 1.0:
         return False
-    values = problem.field.values
+    values = problem.kernel_field().values
     z = values[..., 0:2] @ problem.Zw
     if values.shape[-1] == 4:
         z = z + values[..., 2:4] @ problem.Zv

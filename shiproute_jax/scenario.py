@@ -54,7 +54,7 @@ TOP_LEVEL_KEYS = (
 )
 TABLE_KEYS = {
     "comfort": ("model", "Zw", "Zv"),
-    "field": ("file", "wave", "wind"),
+    "field": ("file", "wave", "wind", "ensemble", "member_weights"),
     "obstacles": ("file", "builtin", "clearance", "snap"),
     "waypoints": ("spacing", "capacity"),
 }
@@ -68,11 +68,19 @@ class FieldSpec:
       file: absolute path of the field file (NetCDF), or None for inline.
       wave: inline uniform wave propagation vector (east, north), m; |w| = Hs.
       wind: inline uniform wind (east, north), m/s; None means no wind.
+      ensemble: for a file with a member (or number) dimension, what is
+        optimised: "mean" (the expected cost, the default when None), "worst" (the
+        largest cost over the members) or an integer member index (that
+        member alone).
+      member_weights: optional member probabilities for "mean" (and which
+        members count for "worst": those of non-zero weight).
     """
 
     file: pathlib.Path | None
     wave: tuple[float, float] | None
     wind: tuple[float, float] | None
+    ensemble: str | int | None = None
+    member_weights: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -397,7 +405,21 @@ def _field_spec(raw: dict, source: str, base_dir: pathlib.Path) -> FieldSpec:
     if "file" in table:
         if "wind" in table:
             raise _fail(source, "field.wind is only allowed with an inline field.wave (a field file carries its own wind)")
-        return FieldSpec(file=_existing_file(table["file"], base_dir, source, "field.file"), wave=None, wind=None)
+        ensemble = table.get("ensemble")
+        index = isinstance(ensemble, int) and not isinstance(ensemble, bool) and ensemble >= 0
+        if not (index or ensemble is None or ensemble in ("mean", "worst")):
+            raise _fail(source, f"field.ensemble = {_show(ensemble)}: expected \"mean\", \"worst\" or a member index (0, 1, ...)")
+        weights = table.get("member_weights")
+        if weights is not None:
+            if not isinstance(weights, list) or not weights or not all(
+                    isinstance(w, (int, float)) and not isinstance(w, bool) and w >= 0 for w in weights) or sum(weights) <= 0:
+                raise _fail(source, f"field.member_weights = {_show(weights)}: expected a list of non-negative numbers, not all zero")
+            weights = tuple(float(w) for w in weights)
+        return FieldSpec(file=_existing_file(table["file"], base_dir, source, "field.file"), wave=None, wind=None,
+                         ensemble=ensemble, member_weights=weights)
+    for key in ("ensemble", "member_weights"):
+        if key in table:
+            raise _fail(source, f"field.{key} is only allowed with a field file (an inline field has no members)")
     wave = _pair(table["wave"], source, "field.wave", "2 numbers [east, north] in m")
     wind = _pair(table["wind"], source, "field.wind", "2 numbers [east, north] in m/s") if "wind" in table else None
     return FieldSpec(file=None, wave=wave, wind=wind)

@@ -94,6 +94,7 @@ class RouteCost:
     length_nm: float
     inside_field: bool
     clear_of_land: bool
+    member_S: np.ndarray | None = None  # (M,) the route's cost in each ensemble member, when the cost combines members
 
     @property
     def feasible(self) -> bool:
@@ -124,6 +125,7 @@ class Result:
     warnings: list = dataclass_field(default_factory=list)
     snapped: list = dataclass_field(default_factory=list)
     alpha: float = 0.5
+    ensemble: dict | None = None  # {"mode", "members", "weights", "member_S"} when the cost combines ensemble members
 
     def to_json(self) -> dict:
         return {
@@ -141,20 +143,28 @@ class Result:
             "snapped": self.snapped,
             "warnings": self.warnings,
             "diagnostics": self.diagnostics.summary(),
+            **({"ensemble": self.ensemble} if self.ensemble is not None else {}),
         }
 
 
 def cost_model(problem: Problem) -> CostModel:
-    return CostModel(geometry=problem.geometry_object, comfort=problem.comfort_model, layout=field_layout(problem.field))
+    return CostModel(
+        geometry=problem.geometry_object,
+        comfort=problem.comfort_model,
+        layout=field_layout(problem.kernel_field()),
+        ensemble=problem.ensemble or "mean",
+    )
 
 
-def params_for(problem: Problem, alpha=None, departure_offset=None, dtype=np.float32) -> CostParams:
+def params_for(problem: Problem, alpha=None, departure_offset=None, dtype=np.float32, member_weights=None) -> CostParams:
+    weights = problem.weights() if member_weights is None else member_weights
     return CostParams(
         alpha=np.asarray(problem.alpha if alpha is None else alpha, dtype),
         speed=np.asarray(problem.speed, dtype),
         Zw=np.asarray(problem.Zw, dtype),
         Zv=np.asarray(problem.Zv, dtype),
         departure_offset=np.asarray(problem.departure_offset_hours if departure_offset is None else departure_offset, dtype),
+        member_weights=None if weights is None else np.asarray(weights, dtype),
     )
 
 
@@ -173,8 +183,12 @@ def problem_land(problem: Problem):
     return land_raster(problem) if problem.obstacles else empty_land()
 
 
-def evaluate_exact(problem: Problem, route, alpha=None, departure_offset=None) -> RouteCost:
-    """Exact cost of ``route[(n, 2)]`` as given, in float64, with shapely validation."""
+def evaluate_exact(problem: Problem, route, alpha=None, departure_offset=None, member_weights=None) -> RouteCost:
+    """Exact cost of ``route[(n, 2)]`` as given, in float64, with shapely validation.
+
+    For an ensemble objective, ``S`` and ``C`` are the combined cost (mean or
+    worst over the members, as the problem says) and ``member_S`` each member's.
+    """
     from .obstacles import route_clear_exact
 
     route = np.asarray(route, dtype=np.float64)
@@ -183,8 +197,8 @@ def evaluate_exact(problem: Problem, route, alpha=None, departure_offset=None) -
     padded, _ = pad_route(route, int(math.ceil(n / 64.0) * 64))
     model = cost_model(problem)
     with jax.enable_x64(True):
-        params = jax.tree_util.tree_map(jnp.asarray, params_for(problem, alpha, departure_offset, np.float64))
-        ev = _evaluate64(jnp.asarray(padded), jnp.int64(n), params, _field_as(problem.field, jnp.float64), model)
+        params = jax.tree_util.tree_map(jnp.asarray, params_for(problem, alpha, departure_offset, np.float64, member_weights))
+        ev = _evaluate64(jnp.asarray(padded), jnp.int64(n), params, _field_as(problem.kernel_field(), jnp.float64), model)
         ev = jax.tree_util.tree_map(np.asarray, ev)
     clear = route_clear_exact(problem, route)
     return RouteCost(
@@ -198,6 +212,7 @@ def evaluate_exact(problem: Problem, route, alpha=None, departure_offset=None) -
         length_nm=float(ev.length),
         inside_field=bool(ev.inside),
         clear_of_land=bool(clear),
+        member_S=np.asarray(ev.member_S, np.float64) if problem.members > 1 else None,
     )
 
 
@@ -245,11 +260,15 @@ def _progress(total, enabled):
     return tqdm(total=total, desc="tempering", unit="round", file=sys.stderr, delay=2.0, mininterval=0.5, leave=False)
 
 
-def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, config=None, progress=False, problem_ids=None) -> BatchOutcome:
-    """Anneal every (initial route, alpha, departure) combination in one compiled batch.
+def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, config=None, progress=False, problem_ids=None,
+              member_weights=None) -> BatchOutcome:
+    """Anneal every (initial route, alpha, departure, member weighting) combination in one compiled batch.
 
     ``initial`` holds unpadded ``(n, 2)`` polylines at waypoint spacing.
-    Problems are ordered route-major: ``p = (route * len(alphas) + a) * len(departures) + d``.
+    ``member_weights`` (ensemble problems only) lists ``(M,)`` weightings of
+    the members, one batch entry each (default: the problem's own).
+    Problems are ordered route-major:
+    ``p = ((route * len(alphas) + a) * len(departures) + d) * len(member_weights) + w``.
     """
     opt = problem.optimiser
     config = config or TemperingConfig(
@@ -263,23 +282,25 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     )
     departures = [problem.departure_offset_hours] if departures is None else list(departures)
     alphas = list(alphas)
-    combos = [(r, a, d) for r in range(len(initial)) for a in alphas for d in departures]
+    weightings = [problem.weights()] if member_weights is None else [np.asarray(w, np.float64) for w in member_weights]
+    combos = [(r, a, d, w) for r in range(len(initial)) for a in alphas for d in departures for w in range(len(weightings))]
     P, R, K = len(combos), config.replicas, config.temperatures
     G = P * R
     capacity = working_capacity(problem, [p.shape[0] for p in initial])
     padded = [pad_route(p, capacity) for p in initial]
-    points = np.stack([padded[r][0] for r, _, _ in combos])
-    counts = np.array([padded[r][1] for r, _, _ in combos], dtype=np.int32)
+    points = np.stack([padded[r][0] for r, *_ in combos])
+    counts = np.array([padded[r][1] for r, *_ in combos], dtype=np.int32)
     params = CostParams(
-        alpha=np.array([a for _, a, _ in combos], np.float32),
+        alpha=np.array([a for _, a, _, _ in combos], np.float32),
         speed=np.full((P,), problem.speed, np.float32),
         Zw=np.broadcast_to(problem.Zw.astype(np.float32), (P, 2, 2)),
         Zv=np.broadcast_to(problem.Zv.astype(np.float32), (P, 2, 2)),
-        departure_offset=np.array([d for _, _, d in combos], np.float32),
+        departure_offset=np.array([d for _, _, d, _ in combos], np.float32),
+        member_weights=None if problem.members == 1 else np.stack([weightings[w] for *_, w in combos]).astype(np.float32),
     )
     model = cost_model(problem)
     has_land = bool(problem.obstacles)
-    field = _field_as(problem.field, jnp.float32)
+    field = _field_as(problem.kernel_field(), jnp.float32)
     land = _land_of(problem, jnp.float32)
     placement = GroupSharding(usable_devices(opt.devices, G))
     group_params = jax.tree_util.tree_map(lambda a: jnp.asarray(np.repeat(a, R, axis=0)), params)
@@ -397,7 +418,7 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         kernel_seconds=kernel_seconds,
     )
     routes = [best_points[p, : int(best_counts[p])].astype(np.float64) for p in range(P)]
-    for route, (r, _, _) in zip(routes, combos):
+    for route, (r, *_) in zip(routes, combos):
         route[0], route[-1] = initial[r][0], initial[r][-1]  # start and end exact
     return BatchOutcome(points=routes, energies=energies, diagnostics=diagnostics, evaluations=proposals + exact)
 
@@ -487,13 +508,27 @@ def solve(problem: Problem, seed: int | None = None, progress: bool = False) -> 
         warnings=notes,
         snapped=list(problem.snapped),
         alpha=problem.alpha,
+        ensemble=ensemble_summary(problem, best),
     )
+
+
+def ensemble_summary(problem: Problem, cost: RouteCost) -> dict | None:
+    """What an ensemble objective combined, for the result's JSON."""
+    if problem.members == 1 or cost.member_S is None:
+        return None
+    return {
+        "mode": problem.ensemble,
+        "members": problem.members,
+        "weights": [float(w) for w in problem.weights()],
+        "member_S": [float(v) for v in cost.member_S],
+    }
 
 
 def evaluate(problem: Problem, route) -> dict:
     """SPEC section 7's ``evaluate``: cost parts plus ``feasible`` of a route as given."""
     cost = evaluate_exact(problem, route)
-    return {**cost.cost_dict(), "feasible": cost.feasible}
+    extra = {} if cost.member_S is None else {"ensemble": problem.ensemble, "member_S": [float(v) for v in cost.member_S]}
+    return {**cost.cost_dict(), "feasible": cost.feasible, **extra}
 
 
 __all__ = ["solve", "evaluate", "Result", "Diagnostics", "run_batch", "evaluate_exact", "straight_route", "InfeasibleProblemError"]

@@ -1,9 +1,9 @@
-"""Batch studies: many alphas (or departures) in one compiled batch.
+"""Batch studies: many alphas, departures or ensemble members in one compiled batch.
 
-Alpha and departure are vmapped axes of the kernel's problem batch, not a
-Python loop: every (initial route, alpha, departure) combination anneals in
-the same compiled rounds, and the best family is chosen per alpha by an
-exact float64 evaluation.
+Alpha, departure and the member weighting are vmapped axes of the kernel's
+problem batch, not a Python loop: every (initial route, alpha, departure,
+member) combination anneals in the same compiled rounds, and the best family
+is chosen per entry by an exact float64 evaluation.
 """
 
 from __future__ import annotations
@@ -29,10 +29,18 @@ class StudyEntry:
     cost: dict
     feasible: bool
     family: str
+    member: int | None = None  # the ensemble member optimised alone (sweep_members)
+    member_S: list | None = None  # the route's cost in every member, for an ensemble problem
 
     def to_json(self) -> dict:
+        extra = {}
+        if self.member is not None:
+            extra["member"] = int(self.member)
+        if self.member_S is not None:
+            extra["member_S"] = [float(v) for v in self.member_S]
         return {
             "alpha": float(self.alpha),
+            **extra,
             "departure_offset_hours": float(self.departure_offset_hours),
             "route": self.route.tolist(),
             "eta_hours": self.eta_hours.tolist(),
@@ -57,28 +65,36 @@ class Study:
         return np.array([[e.cost["T"], e.cost["C"]] for e in self.entries])
 
 
-def _study(problem: Problem, alphas, departures, seed, progress) -> Study:
+def _study(problem: Problem, alphas, departures, seed, progress, members=None) -> Study:
+    """``members``: ensemble member indices each optimised alone (one-hot weightings)."""
     wall = time.perf_counter()
     check_endpoints(problem)
     seed = problem.optimiser.seed if seed is None else int(seed)
     families = default_families(problem)
     initial = [densify(poly, problem.spacing, problem.geometry_object) for _, poly in families]
-    outcome = run_batch(problem, initial, alphas, departures=departures, seed=seed, progress=progress)
-    n_alpha, n_dep = len(alphas), len(departures)
+    weightings = None if members is None else [np.eye(problem.members)[m] for m in members]
+    outcome = run_batch(problem, initial, alphas, departures=departures, seed=seed, progress=progress, member_weights=weightings)
+    n_alpha, n_dep, n_w = len(alphas), len(departures), 1 if members is None else len(members)
     entries = []
     for a, alpha in enumerate(alphas):
         for d, departure in enumerate(departures):
-            best = None
-            for r, (name, _) in enumerate(families):
-                p = (r * n_alpha + a) * n_dep + d
-                annealed = evaluate_exact(problem, outcome.points[p], alpha=alpha, departure_offset=departure)
-                start = evaluate_exact(problem, initial[r], alpha=alpha, departure_offset=departure)
-                cost = min((annealed, start), key=lambda c: (not c.feasible, c.S))
-                key = (not cost.feasible, cost.S)
-                if best is None or key < best[0]:
-                    best = (key, cost, name)
-            _, cost, name = best
-            entries.append(StudyEntry(alpha, departure, cost.route, cost.eta_hours, cost.cost_dict(), cost.feasible, name))
+            for w in range(n_w):
+                weights = None if weightings is None else weightings[w]
+                best = None
+                for r, (name, _) in enumerate(families):
+                    p = ((r * n_alpha + a) * n_dep + d) * n_w + w
+                    annealed = evaluate_exact(problem, outcome.points[p], alpha=alpha, departure_offset=departure, member_weights=weights)
+                    start = evaluate_exact(problem, initial[r], alpha=alpha, departure_offset=departure, member_weights=weights)
+                    cost = min((annealed, start), key=lambda c: (not c.feasible, c.S))
+                    key = (not cost.feasible, cost.S)
+                    if best is None or key < best[0]:
+                        best = (key, cost, name)
+                _, cost, name = best
+                entries.append(StudyEntry(
+                    alpha, departure, cost.route, cost.eta_hours, cost.cost_dict(), cost.feasible, name,
+                    member=None if members is None else int(members[w]),
+                    member_S=None if cost.member_S is None else list(cost.member_S),
+                ))
     return Study(entries, time.perf_counter() - wall, outcome.evaluations, outcome.diagnostics)
 
 
@@ -91,3 +107,24 @@ def sweep_departure(problem: Problem, departure_hours, seed=None, progress=False
     """Solve ``problem`` for departures ``departure_hours`` after the scenario's, in one batch."""
     offsets = [problem.departure_offset_hours + float(h) for h in departure_hours]
     return _study(problem, [problem.alpha], offsets, seed, progress)
+
+
+def sweep_members(problem: Problem, members=None, seed=None, progress=False) -> Study:
+    """Solve every ensemble member on its own (or those listed in ``members``), in one compiled batch.
+
+    Each entry is the best route for one member's forecast; its ``member_S``
+    is that route's cost in every member, so the spread of the optimum over
+    the ensemble can be read off. Needs a field with a member dimension.
+    """
+    from .errors import ShiprouteError
+
+    if problem.member_values is None:
+        raise ShiprouteError(f"{problem.source}: sweep_members needs a field with a member (or number) dimension")
+    if problem.members == 1:
+        problem = problem.with_ensemble("mean")
+    count = problem.members
+    members = list(range(count)) if members is None else [int(m) for m in members]
+    bad = [m for m in members if not 0 <= m < count]
+    if bad:
+        raise ShiprouteError(f"{problem.source}: ensemble member {bad[0]} does not exist (the field has {count} members)")
+    return _study(problem.with_ensemble("mean"), [problem.alpha], [problem.departure_offset_hours], seed, progress, members=members)
