@@ -5,7 +5,11 @@ Usage: python benchmarks/bench_kernel.py [--chains 64,256,1024,4096] [--capacity
 Runs one compiled tempering round per batch size on a 100 nm plane beam
 problem (steady uniform field) and a time-dependent gridded field, after a
 compile round; reports the median of three timed rounds, the compile time
-and the resident memory.
+and the resident memory. In the same run, the NumPy baseline: the paper's
+serial SA (``benchmarks/baselines/paper_sa.py``, one waypoint proposal per
+full-route evaluation of the reference cost) on the same field, route size
+and cost, for ``--numpy-seconds``; the last column is the ratio of the
+kernel's proposals per second to NumPy's.
 """
 
 from __future__ import annotations
@@ -87,20 +91,39 @@ def measure(field, chains, capacity, move="sweep", steps=40, repeats=3):
                 proposals_per_s=proposals / median, routes_per_s=float(stats.evaluations) / median, rss_gib=rss_gib)
 
 
+def numpy_rate(field, capacity, seconds):
+    """Proposals per second of the NumPy paper SA on the same problem (same points per route)."""
+    from benchmarks.baselines.paper_sa import paper_sa
+    from benchmarks.common import reference_problem
+    from shiproute_jax.problem import create_problem
+
+    problem = create_problem([0.0, 0.0], [100.0, 0.0], field=field, speed=10.0, alpha=0.5, comfort_model="beam",
+                             Zv=0.1 * np.eye(2), spacing=100 / 63)
+    res = paper_sa(reference_problem(problem), capacity - 2, 0, None, seconds)
+    return res["evaluations"] / res["wall_seconds"]
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--chains", default="64,256,1024,4096")
     parser.add_argument("--capacity", type=int, default=64)
     parser.add_argument("--field", choices=["uniform", "gridded"], default="gridded")
     parser.add_argument("--move", choices=["sweep", "single"], default="sweep")
+    parser.add_argument("--numpy-seconds", type=float, default=5.0, help="how long the NumPy paper SA runs")
     args = parser.parse_args()
     field = uniform_field([0.0, 2.0]) if args.field == "uniform" else gridded_field()
-    print(f"| chains | capacity | field | move | compile s | round s | proposals/s | exact routes/s | peak RSS GiB |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    if args.field == "uniform":
+        field = Field(np.array([-1e3, 1e3]), np.array([-1e3, 1e3]), field.hours, field.values)
+    reference = numpy_rate(field, args.capacity, args.numpy_seconds)
+    print(f"NumPy paper SA (serial, {args.capacity} points per route, {args.field} field): {reference:.4g} proposals/s "
+          f"over {args.numpy_seconds:g} s\n")
+    print("| chains | capacity | field | move | compile s | round s | proposals/s | exact routes/s | peak RSS GiB | proposals/s vs NumPy |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for chains in [int(c) for c in args.chains.split(",")]:
         r = measure(field, chains, args.capacity, args.move)
         print(f"| {r['chains']} | {r['capacity']} | {args.field} | {args.move} | {r['compile_s']:.2f} | {r['round_s']:.3f} | "
-              f"{r['proposals_per_s']:.3g} | {r['routes_per_s']:.3g} | {r['rss_gib']:.2f} |", flush=True)
+              f"{r['proposals_per_s']:.3g} | {r['routes_per_s']:.3g} | {r['rss_gib']:.2f} | "
+              f"{r['proposals_per_s'] / reference:.0f}x |", flush=True)
 
 
 if __name__ == "__main__":

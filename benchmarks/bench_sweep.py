@@ -15,6 +15,16 @@ run once per alpha of the largest study until it reaches target 1.003 S*, the
 evaluation budget or the per-alpha time limit (a schedule tied to the time
 limit would make it reach the target later the longer the limit); a study's NumPy total is
 the sum over its alphas. Speed-up = NumPy total wall / project cold CLI wall.
+
+Matched quality (the study of at most 16 alphas): the project reaches far
+below 0.3%, so NumPy is also timed to the project's own worst gap and to
+1e-4 and 1e-5. Each alpha gets two more runs without a target, cooling over
+the default budget and over ``--matched-evaluations`` (limit
+``--matched-limit`` s each); NumPy's time to a level is the earlier of the
+two runs' first arrival there (read from their improvement histories): the
+schedule is chosen for NumPy after the fact, in its favour. An alpha that
+reached a level in neither run counts with the shorter run's time, and the
+speed-up is then marked as a lower bound (>=).
 """
 
 from __future__ import annotations
@@ -90,6 +100,8 @@ def main(argv=None):
     parser.add_argument("--seed", type=int, default=0, help="paper_sa seed (the CLI uses the scenario's seed)")
     parser.add_argument("--sa-evaluations", type=int, default=20000,
                         help="paper_sa's evaluation budget, over which it cools (its default 20000); 0 = cool over the time limit")
+    parser.add_argument("--matched-evaluations", type=int, default=100000, help="the slow-cooling NumPy run's budget")
+    parser.add_argument("--matched-limit", type=float, default=None, help="its time limit per alpha, s (default 20; quick 3)")
     args = parser.parse_args(argv)
     sizes = sorted(int(s) for s in (args.sizes or ("4" if args.quick else "16,64")).split(","))
     args.sa_evaluations = args.sa_evaluations or None
@@ -119,8 +131,20 @@ def main(argv=None):
         S_star = closed[a][1]
         res = sa(ref, 19, args.seed, args.sa_evaluations, limit, target_S=TARGET * S_star)
         numpy_runs[a] = {"wall": res["wall_seconds"], "gap": res["S"] / S_star - 1, "reached": res["stop_reason"] == "target",
-                         "evaluations": res["evaluations"]}
+                         "evaluations": res["evaluations"], "history": res["history"]}
     print(f"[numpy] {sum(r['wall'] for r in numpy_runs.values()):.1f} s", file=sys.stderr, flush=True)
+    matched_n = max([n for n in sizes if n <= 16] or [sizes[0]])
+    matched_alphas = studies[matched_n]
+    matched_limit = args.matched_limit if args.matched_limit is not None else (3.0 if args.quick else 20.0)
+    schedules = (args.sa_evaluations or 20000, args.matched_evaluations)
+    untargeted = {}  # alpha -> the runs of both schedules without a target, for their histories
+    for a in matched_alphas:
+        ref = reference_problem(problem.replace(alpha=a))
+        untargeted[a] = [sa(ref, 19, args.seed, budget, matched_limit) for budget in schedules]
+        numpy_runs[a]["slow_wall"] = untargeted[a][1]["wall_seconds"]
+        numpy_runs[a]["slow_gap"] = untargeted[a][1]["S"] / closed[a][1] - 1
+    spent = sum(r["wall_seconds"] for runs in untargeted.values() for r in runs)
+    print(f"[numpy matched] {spent:.1f} s", file=sys.stderr, flush=True)
 
     rows = []
     for n, alphas in studies.items():
@@ -135,6 +159,30 @@ def main(argv=None):
                "project within 0.3%", "NumPy paper_sa total wall s", "NumPy reached target", "speed-up (NumPy / project)"]
     text = markdown_table(headers, rows)
 
+    p = project[matched_n]
+    levels = sorted({1e-4, 1e-5, max(max(p["gaps"].values()), 1e-7)}, reverse=True)
+    matched_rows = []
+    for level in levels:
+        total, bound, reached = 0.0, False, 0
+        for a in matched_alphas:
+            goal = (1 + level) * closed[a][1]
+            times = [next((t for _, t, best in run["history"] if best <= goal), None) for run in untargeted[a]]
+            times = [t for t in times if t is not None]
+            if times:
+                total += min(times)
+                reached += 1
+            else:
+                total += min(run["wall_seconds"] for run in untargeted[a])
+                bound = True
+        within = sum(1 for g in p["gaps"].values() if g <= level)
+        ratio = total / p["wall"]
+        matched_rows.append([f"{level:.1e}", f"{within}/{matched_n}", f"{p['wall']:.2f}", f"{reached}/{matched_n}",
+                             ("≥ " if bound else "") + f"{total:.2f}", ("≥ " if bound else "") + f"{ratio:.2f}"])
+    text += (f"\n\nMatched quality, {matched_n} alphas (NumPy: the earlier of its {schedules[0]}- and "
+             f"{schedules[1]}-evaluation schedules, run without a target; limit {matched_limit:g} s per alpha and run):\n\n")
+    text += markdown_table(["quality level S/S* - 1", "project alphas within", "project cold CLI wall s", "NumPy alphas reached",
+                            "NumPy total wall s", "speed-up (NumPy / project)"], matched_rows)
+
     per_rows = []
     for a in full:
         c_star, S_star = closed[a]
@@ -145,9 +193,10 @@ def main(argv=None):
             cells.append(fmt(g, ".2e", none=""))
         r = numpy_runs[a]
         cells += [f"{r['gap']:.2e}", f"{r['wall']:.2f}", str(r["evaluations"])]
+        cells += [fmt(r.get("slow_gap"), ".2e", none=""), fmt(r.get("slow_wall"), ".2f", none="")]
         per_rows.append(cells)
     per_headers = ["alpha", "c*", "S*", "straight line S/S* - 1"] + [f"project ({n}) S/S* - 1" for n in sizes] + [
-        "paper_sa S/S* - 1", "paper_sa wall s", "paper_sa evaluations"]
+        "paper_sa S/S* - 1", "paper_sa wall s", "paper_sa evaluations", "slow paper_sa S/S* - 1", "slow paper_sa wall s"]
     text += "\n\nPer alpha:\n\n" + markdown_table(per_headers, per_rows)
     text += (
         f"\n\nScenario {SCENARIO.relative_to(ROOT)} (L = {L:g} nm, u = {speed:g} kn, |z| = {z:g} on the beam); "

@@ -33,6 +33,7 @@ BENCHMARKS = {
     "scaling": ("benchmarks/bench_scaling.py", [], True),
     "kernel": ("benchmarks/bench_kernel.py", [], False),
     "cli": ("benchmarks/bench_cli.py", [], False),
+    "devices": ("benchmarks/bench_devices.py", [], False),
 }
 QUICK_EXTRA = {"kernel": ["--chains", "64,256"], "cli": ["--repeats", "1"]}
 
