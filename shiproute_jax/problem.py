@@ -39,6 +39,9 @@ class OptimiserConfig:
     patience: stop early once no problem's best cost has improved by more
       than 1e-7 (relative) for this many rounds, after at least a third of
       the rounds; 0 never stops early.
+    refine_rounds: rounds of a final phase that restarts every chain from its
+      problem's best route split to 2 L_d and holds legs to 2 L_d, so that
+      the kernel optimises exactly the route that is reported (0: none).
     """
 
     seed: int = 0
@@ -58,6 +61,7 @@ class OptimiserConfig:
     adapt_waypoints: bool = True
     devices: int = 1
     patience: int = 5
+    refine_rounds: int = 4
 
     def replace(self, **changes) -> "OptimiserConfig":
         return dataclasses.replace(self, **changes)

@@ -473,6 +473,7 @@ OPTIMISER_RULES = {
     "adapt_waypoints": _boolean,
     "devices": _count(1),
     "patience": _count(0),
+    "refine_rounds": _count(0),
 }
 
 

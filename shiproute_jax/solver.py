@@ -47,9 +47,15 @@ class Diagnostics:
     """What the tempering did, round by round (arrays are NumPy).
 
     best_energy: ``(rounds + 1, P)`` best exact cost per problem after each round.
-    acceptance, bump_acceptance: ``(rounds, K)`` per temperature level (level 0 coldest).
-    swap_acceptance: ``(rounds, K-1)`` between neighbouring levels.
-    temperatures: ``(rounds + 1, K)`` the ladder of problem 0, relative to its scale.
+      Moves may stretch legs to 3 L_d there, and a route's kernel energy
+      samples such a leg once, so it can understate the cost of the route
+      split to 2 L_d that is reported.
+    refine_energy: ``(refine_rounds + 1, P)`` the same for the refinement
+      phase, which restarts from the best routes split to 2 L_d and holds
+      every leg to 2 L_d, so its energies are those of reportable routes.
+    acceptance, bump_acceptance: ``(rounds + refine_rounds, K)`` per temperature level (level 0 coldest).
+    swap_acceptance: ``(rounds + refine_rounds, K-1)`` between neighbouring levels.
+    temperatures: ``(rounds + refine_rounds + 1, K)`` the ladder of problem 0, relative to its scale.
     round_trips: total cold-hot-cold round trips over all chains.
     barrier: Lambda, the summed swap rejection of the last round (about
       ``2 Lambda + 1`` levels suit the problem).
@@ -66,6 +72,7 @@ class Diagnostics:
     exact_evaluations: int
     compile_seconds: float
     kernel_seconds: float
+    refine_energy: np.ndarray | None = None
 
     def summary(self) -> dict:
         return {
@@ -307,6 +314,9 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     context = Context(params=placement.by_group(group_params), field=placement.everywhere(field), land=placement.everywhere(land))
     ids = np.arange(P) if problem_ids is None else np.asarray(problem_ids)
     group_keys = _group_keys(seed, jnp.asarray(np.repeat(ids, R), jnp.uint32), jnp.asarray(np.tile(np.arange(R), len(ids)), jnp.uint32))
+    # The refinement phase draws from other streams (problem ids with the top bit set).
+    refine_keys = _group_keys(seed, jnp.asarray(np.repeat(ids, R).astype(np.uint64) | (1 << 31), jnp.uint32),
+                              jnp.asarray(np.tile(np.arange(R), len(ids)), jnp.uint32))
     group_points = np.broadcast_to(np.repeat(points, R, axis=0)[:, None], (G, K, capacity, 2))
     group_counts = np.broadcast_to(np.repeat(counts, R)[:, None], (G, K))
 
@@ -334,31 +344,28 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     bump_nm = 2.0 * step_nm
     best_history = [np.asarray(state.best_energy).reshape(P, -1).min(-1)]
     acc_hist, bump_hist, swap_hist, temp_hist = [], [], [], [relative.copy()]
-    proposals = exact = 0
-    compile_seconds = kernel_seconds = 0.0
-    bar = _progress(config.rounds, progress)
-    for round_index in range(config.rounds):
+    refine_rounds = opt.refine_rounds if opt.adapt_waypoints else 0
+    bar = _progress(config.rounds + refine_rounds, progress)
+    timing = {"compile": 0.0, "kernel": 0.0, "proposals": 0, "exact": 0, "first": True}
+
+    def run_round(state, temperature, step_nm, bump_nm, max_leg_nm):
+        """One compiled round, then the host-side adaptation of ladder and step sizes."""
         schedule = Schedule(
             temperature=placement.by_group(jnp.asarray(temperature, jnp.float32)),
             step_nm=placement.by_group(jnp.asarray(step_nm, jnp.float32)),
             bump_nm=placement.by_group(jnp.asarray(bump_nm, jnp.float32)),
             guided_fraction=jnp.float32(opt.guided_fraction),
             bump_fraction=jnp.float32(opt.bump_fraction),
-            # Moves may stretch a leg to 3 L_d so the split rule (above 2 L_d)
-            # can fire at the next adaptation; best routes are split before the
-            # polish, which holds legs to 2 L_d.
-            max_leg_nm=jnp.float32(3.0 * spacing),
+            max_leg_nm=jnp.float32(max_leg_nm),
         )
         tr = time.perf_counter()
         state, stats = tempering_round(state, schedule, context, config.kernel_part(), model, has_land)
         stats = jax.tree_util.tree_map(np.asarray, stats)
         elapsed = time.perf_counter() - tr
-        if round_index == 0:
-            compile_seconds = elapsed
-        else:
-            kernel_seconds += elapsed
-        proposals += int(stats.proposals)
-        exact += int(stats.evaluations)
+        timing["compile" if timing["first"] else "kernel"] += elapsed
+        timing["first"] = False
+        timing["proposals"] += int(stats.proposals)
+        timing["exact"] += int(stats.evaluations)
         pooled = lambda a: a.reshape(P, R, -1).sum(1)  # noqa: E731 - pool replicas of a problem
         move_rate = pooled(stats.move_accepted) / np.maximum(pooled(stats.move_proposed), 1)
         bump_rate = pooled(stats.bump_accepted) / np.maximum(pooled(stats.bump_proposed), 1)
@@ -375,15 +382,45 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         bump_hist.append(bump_rate.mean(0))
         swap_hist.append(1.0 - rejection.mean(0))
         temp_hist.append(temperature[0] / scale[0])
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(best=f"{np.asarray(state.best_energy).min():.5g}")
+        return state, temperature, step_nm, bump_nm
+
+    for round_index in range(config.rounds):
+        # Moves may stretch a leg to 3 L_d so the split rule (above 2 L_d)
+        # can fire at the next adaptation.
+        state, temperature, step_nm, bump_nm = run_round(state, temperature, step_nm, bump_nm, 3.0 * spacing)
         if opt.adapt_waypoints and (round_index + 1) % config.adapt_waypoints_every == 0 and round_index + 1 < config.rounds:
             chains = build_chains(state.chains.points, state.chains.count, jnp.float32(spacing), context, model, has_land)
             state = replace_chains(state, chains)
         best_history.append(np.asarray(state.best_energy).reshape(P, -1).min(-1))
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix(best=f"{best_history[-1].min():.5g}")
         if _converged(best_history, opt.patience, config.rounds):
             break
+    refine_history = None
+    if refine_rounds > 0:
+        # Refinement: every chain of a problem restarts from its best route
+        # split to 2 L_d, and no leg may exceed 2 L_d any more. A leg of up to
+        # 3 L_d samples the field once where the reported, split route samples
+        # it twice, so the first phase's best can understate the reported
+        # cost (by several percent in a field that changes across the leg);
+        # here the kernel optimises exactly what will be reported.
+        best_energy = np.asarray(state.best_energy).reshape(P, R * K)
+        pick = best_energy.argmin(-1)
+        points = np.asarray(state.best_points).reshape(P, R * K, capacity, 2)[np.arange(P), pick]
+        counts = np.asarray(state.best_count).reshape(P, R * K)[np.arange(P), pick]
+        points, counts = _split_routes(jnp.asarray(points, jnp.float32), jnp.asarray(counts), jnp.float32(spacing), model)
+        group_points = jnp.broadcast_to(jnp.repeat(points, R, axis=0)[:, None], (G, K, capacity, 2))
+        group_counts = jnp.broadcast_to(jnp.repeat(counts, R)[:, None], (G, K))
+        group_points, group_counts = placement.by_group((group_points, group_counts))
+        chains = build_chains(group_points, group_counts, jnp.float32(spacing), context, model, has_land)
+        state = placement.by_group(init_state(refine_keys, chains))
+        refine_history = [np.asarray(state.best_energy).reshape(P, -1).min(-1)]
+        for _ in range(refine_rounds):
+            state, temperature, step_nm, bump_nm = run_round(state, temperature, step_nm, bump_nm, 2.0 * spacing)
+            refine_history.append(np.asarray(state.best_energy).reshape(P, -1).min(-1))
+    proposals, exact = timing["proposals"], timing["exact"]
+    compile_seconds, kernel_seconds = timing["compile"], timing["kernel"]
     if bar is not None:
         bar.close()
 
@@ -416,6 +453,7 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         exact_evaluations=exact,
         compile_seconds=compile_seconds,
         kernel_seconds=kernel_seconds,
+        refine_energy=None if refine_history is None else np.array(refine_history),
     )
     routes = [best_points[p, : int(best_counts[p])].astype(np.float64) for p in range(P)]
     for route, (r, *_) in zip(routes, combos):

@@ -10,11 +10,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from shiproute_jax.cost import CostModel, evaluate_route, make_params
+from shiproute_jax.cost import CostModel, make_params
 from shiproute_jax.field import Field, field_layout, uniform_field
 from shiproute_jax.geometry import Plane, Sphere
 from shiproute_jax.route import pad_route, straight_route
 
+from builders import evaluate_and_grad as _evaluate_and_grad
 from benchmarks.baselines.reference_cost import ReferenceProblem, closed_form_beam, route_cost
 
 CAPACITY = 64
@@ -23,16 +24,6 @@ RTOL = 1e-9
 ZW = np.array([[1.0, 0.3], [-0.2, 0.8]])     # non-symmetric: catches a missing transpose
 ZV = np.array([[0.05, -0.02], [0.03, 0.04]])
 
-
-
-def _cost_and_evaluation(points, count, params, field, model):
-    ev = evaluate_route(points, count, params, field, model)
-    return ev.S, ev
-
-
-# One compiled program per static configuration gives the evaluation and dS/dpoints.
-_evaluate_and_grad = jax.jit(jax.value_and_grad(_cost_and_evaluation, has_aux=True),
-                             static_argnames=("model",))
 
 # ------------------------------------------------------------------ test problems
 AXES = {

@@ -14,27 +14,11 @@ import xarray as xr
 from shiproute_jax import export
 from shiproute_jax.errors import ShiprouteError
 from shiproute_jax.problem import create_problem
-from shiproute_jax.solver import Diagnostics, Result
+from shiproute_jax.solver import Result
+from builders import make_diagnostics
 
 GPX_NS = "http://www.topografix.com/GPX/1/1"
 NS = {"gpx": GPX_NS}
-
-
-def make_diagnostics(rounds=3, problems=2, levels=4) -> Diagnostics:
-    rng = np.random.default_rng(0)
-    return Diagnostics(
-        best_energy=np.sort(rng.uniform(5.0, 6.0, (rounds + 1, problems)), axis=0)[::-1].copy(),
-        acceptance=rng.uniform(0.1, 0.6, (rounds, levels)),
-        bump_acceptance=rng.uniform(0.1, 0.6, (rounds, levels)),
-        swap_acceptance=rng.uniform(0.2, 0.9, (rounds, levels - 1)),
-        temperatures=np.geomspace(1e-5, 3e-2, levels)[None, :] * 0.85 ** np.arange(rounds + 1)[:, None],
-        round_trips=3,
-        barrier=1.2,
-        proposals=1000,
-        exact_evaluations=2000,
-        compile_seconds=1.0,
-        kernel_seconds=0.5,
-    )
 
 
 def make_result(route, speed=10.0, alpha=0.5, geometry="plane", initial=None) -> Result:

@@ -15,26 +15,10 @@ from shapely.geometry import Polygon  # noqa: E402
 from shiproute_jax import plotting  # noqa: E402
 from shiproute_jax.errors import ShiprouteError  # noqa: E402
 from shiproute_jax.problem import create_problem  # noqa: E402
-from shiproute_jax.solver import Diagnostics, Result  # noqa: E402
+from shiproute_jax.solver import Result  # noqa: E402
+from builders import make_diagnostics  # noqa: E402
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-
-
-def make_diagnostics(rounds=4, problems=3, levels=5) -> Diagnostics:
-    rng = np.random.default_rng(1)
-    return Diagnostics(
-        best_energy=np.sort(rng.uniform(5.0, 6.0, (rounds + 1, problems)), axis=0)[::-1].copy(),
-        acceptance=rng.uniform(0.1, 0.6, (rounds, levels)),
-        bump_acceptance=rng.uniform(0.1, 0.6, (rounds, levels)),
-        swap_acceptance=rng.uniform(0.2, 0.9, (rounds, levels - 1)),
-        temperatures=np.geomspace(1e-5, 3e-2, levels)[None, :] * 0.85 ** np.arange(rounds + 1)[:, None],
-        round_trips=2,
-        barrier=1.0,
-        proposals=100,
-        exact_evaluations=200,
-        compile_seconds=0.1,
-        kernel_seconds=0.1,
-    )
 
 
 def make_result(route, initial=None, alpha=0.5) -> Result:
@@ -56,7 +40,7 @@ def make_result(route, initial=None, alpha=0.5) -> Result:
         leg_cost=leg_cost,
         families=[{"name": "direct", "S": 1.0, "feasible": True, "initial_S": 1.0}],
         best_family="direct",
-        diagnostics=make_diagnostics(),
+        diagnostics=make_diagnostics(rounds=4, problems=3, levels=5, seed=1),
         initial_polylines=initial,
         alpha=alpha,
     )

@@ -6,7 +6,7 @@ import xarray as xr
 from scipy.optimize import minimize
 
 from benchmarks.baselines.reference_cost import ReferenceProblem, closed_form_beam, route_cost
-from shiproute_jax import create_problem, evaluate, solve
+from shiproute_jax import OptimiserConfig, create_problem, evaluate, solve
 from shiproute_jax.errors import ShiprouteError
 
 
@@ -87,6 +87,24 @@ def test_inverted_linear_field_matches_a_fine_reference_optimum():
     straight = alpha * 100 / u + (1 - alpha) * 0.0
     assert reference < straight  # the field really bends the route
     assert result.cost["S"] <= reference * (1 + 3e-3) + 1e-9
+
+
+def test_refinement_optimises_the_reported_route_not_its_long_legged_draft():
+    """Legs of up to 3 L_d are sampled once where the reported, split route samples them twice.
+
+    In the inverted field the first phase exploits that (its best kernel energy
+    understates the split route's cost); the refinement phase, legs held to
+    2 L_d, recovers. Without it the reported cost is worse by several percent.
+    """
+    problem = create_problem([0, 0], [100, 0], field=inverted_field(), speed=10.0, alpha=0.9, comfort_model="linear",
+                             spacing=5.0, optimiser=OptimiserConfig(rounds=12))
+    refined = solve(problem, seed=0)
+    draft = solve(problem.replace(optimiser=problem.optimiser.replace(refine_rounds=0)), seed=0)
+    assert refined.feasible and draft.feasible
+    assert refined.cost["S"] < draft.cost["S"] * (1 - 1e-2)
+    assert max(refined.leg_length_nm) <= 2 * problem.spacing + 1e-6
+    # The refinement's kernel energy is that of a reportable route: the float64 cost agrees with it.
+    assert refined.cost["S"] == pytest.approx(float(refined.diagnostics.refine_energy[-1].min()), rel=2e-3)
 
 
 def test_evaluate_agrees_with_the_independent_reference_on_a_time_dependent_field():

@@ -94,7 +94,10 @@ def test_annealing_improves_and_diagnostics_have_their_shapes():
     assert d.best_energy.shape == (5, 1)
     assert np.all(np.diff(d.best_energy[:, 0]) <= 1e-6)  # best never gets worse
     assert d.best_energy[-1, 0] < d.best_energy[0, 0]
-    assert d.acceptance.shape == (4, 4) and d.swap_acceptance.shape == (4, 3)
+    refine = problem.optimiser.refine_rounds
+    assert refine > 0 and d.refine_energy.shape == (refine + 1, 1)
+    assert np.all(np.diff(d.refine_energy[:, 0]) <= 1e-6) and np.all(np.isfinite(d.refine_energy))
+    assert d.acceptance.shape == (4 + refine, 4) and d.swap_acceptance.shape == (4 + refine, 3)
     assert np.all((d.swap_acceptance >= 0) & (d.swap_acceptance <= 1))
     assert d.proposals > 0 and d.exact_evaluations > 0
 

@@ -16,26 +16,18 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from shiproute_jax.cost import CostModel, evaluate_route, make_params
+from shiproute_jax.cost import CostModel, make_params
 from shiproute_jax.field import Field, field_layout
 from shiproute_jax.geometry import Plane
 from shiproute_jax.route import pad_route
 
+from builders import evaluate_and_grad as _evaluate_and_grad
 from benchmarks.baselines.reference_cost import ReferenceProblem, route_cost
 
 CAPACITY = 64
 SPEED = 12.0
 ZW = np.array([[1.0, 0.3], [-0.2, 0.8]])
 ZV = np.array([[0.05, -0.02], [0.03, 0.04]])
-
-
-def _cost_and_evaluation(points, count, params, field, model):
-    ev = evaluate_route(points, count, params, field, model)
-    return ev.S, ev
-
-
-_evaluate_and_grad = jax.jit(jax.value_and_grad(_cost_and_evaluation, has_aux=True),
-                             static_argnames=("model",))
 
 
 class Problem:
