@@ -168,9 +168,22 @@ def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction,
 
     movable = _interior(chain.count, capacity) & (jnp.arange(capacity) % 2 == parity)
     delta = shift_deltas(chain, proposal, context, model, has_land, max_leg)
+    if model.layout.members > 1 and model.ensemble == "worst":
+        key_acc, key_joint = jax.random.split(key_acc)
     accept = movable & metropolis(key_acc, delta, temperature)
     new_points = jnp.where(accept[:, None], proposal, points)
     new_chain = make_chain(new_points, chain.count, context, model, has_land, max_leg)
+    if model.layout.members > 1 and model.ensemble == "worst":
+        # The worst case is not a sum over legs: shifts judged one by one can
+        # together raise another member above the current worst. A second,
+        # delayed-acceptance stage (Christen & Fox 2005) tests the joint move
+        # on the exact change less the sum of the accepted one-by-one changes
+        # (which is zero for an additive cost, so it never fires there).
+        surrogate = jnp.sum(jnp.where(accept, delta, 0.0))
+        joint = _delta(new_chain.energy, chain.energy) - surrogate
+        keep = (joint == -jnp.inf) | metropolis(key_joint, joint, temperature)
+        new_chain = jax.tree_util.tree_map(lambda new, old: jnp.where(keep, new, old), new_chain, chain)
+        accept = accept & keep
     return new_chain, jnp.sum(accept), jnp.sum(movable)
 
 

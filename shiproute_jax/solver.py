@@ -226,6 +226,11 @@ def evaluate_exact(problem: Problem, route, alpha=None, departure_offset=None, m
 _evaluate64 = jax.jit(evaluate_route, static_argnames=("model",))
 
 
+def best_exact(problem: Problem, routes, **options) -> RouteCost:
+    """The best of candidate ``routes`` by exact cost, feasible ones first."""
+    return min((evaluate_exact(problem, route, **options) for route in routes), key=lambda c: (not c.feasible, c.S))
+
+
 def default_families(problem: Problem) -> list[tuple[str, np.ndarray]]:
     """Named initial polylines: the problem's own, else bypass families or the straight line."""
     if problem.families:
@@ -253,10 +258,11 @@ def working_capacity(problem: Problem, counts) -> int:
 class BatchOutcome:
     """Best route per problem of a batch, with diagnostics."""
 
-    points: list  # per problem, (count, 2) float64
-    energies: np.ndarray  # (P,) float32 kernel energies after polish
+    points: list  # per problem, (count, 2) float64: the refined best
+    energies: np.ndarray  # (P,) float32 kernel energies of ``points`` after polish
     diagnostics: Diagnostics
     evaluations: int
+    candidates: list = None  # per problem, every candidate route (``points[p]`` first), to be chosen exactly
 
 
 def _progress(total, enabled):
@@ -397,7 +403,7 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         best_history.append(np.asarray(state.best_energy).reshape(P, -1).min(-1))
         if _converged(best_history, opt.patience, config.rounds):
             break
-    refine_history = None
+    refine_history = draft_points = draft_counts = None
     if refine_rounds > 0:
         # Refinement: every chain of a problem restarts from its best route
         # split to 2 L_d, and no leg may exceed 2 L_d any more. A leg of up to
@@ -410,6 +416,7 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         points = np.asarray(state.best_points).reshape(P, R * K, capacity, 2)[np.arange(P), pick]
         counts = np.asarray(state.best_count).reshape(P, R * K)[np.arange(P), pick]
         points, counts = _split_routes(jnp.asarray(points, jnp.float32), jnp.asarray(counts), jnp.float32(spacing), model)
+        draft_points, draft_counts = np.asarray(points), np.asarray(counts)
         group_points = jnp.broadcast_to(jnp.repeat(points, R, axis=0)[:, None], (G, K, capacity, 2))
         group_counts = jnp.broadcast_to(jnp.repeat(counts, R)[:, None], (G, K))
         group_points, group_counts = placement.by_group((group_points, group_counts))
@@ -431,16 +438,26 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     energies = best_energy[np.arange(P), pick]
     best_points, best_counts = _split_routes(jnp.asarray(best_points, jnp.float32), jnp.asarray(best_counts), jnp.float32(spacing), model)
     best_points, best_counts = np.asarray(best_points), np.asarray(best_counts)
+    # With a refinement phase, the first phase's best (split to 2 L_d) stays a
+    # candidate: the kernel ranks routes by a raster-penalised energy, which
+    # near a coast can prefer a route the exact check then finds worse. The
+    # caller picks among candidates by exact float64 cost and shapely check.
+    n_candidates = 1 if draft_points is None else 2
+    if draft_points is not None:
+        best_points = np.concatenate([best_points, draft_points])
+        best_counts = np.concatenate([best_counts, draft_counts])
     if opt.polish and opt.polish_steps > 0:
         tp = time.perf_counter()
-        problem_context = Context(params=jax.tree_util.tree_map(jnp.asarray, params), field=field, land=context.land)
+        stacked = jax.tree_util.tree_map(lambda a: jnp.asarray(np.concatenate([a] * n_candidates)), params)
+        problem_context = Context(params=stacked, field=field, land=context.land)
         polished, chains = polish_routes(
             jnp.asarray(best_points, jnp.float32), jnp.asarray(best_counts), problem_context, model, has_land,
             opt.polish_steps, jnp.float32(2.0 * spacing),
         )
-        best_points, energies = np.asarray(polished), np.asarray(chains.energy)
+        best_points, polished_energy = np.asarray(polished), np.asarray(chains.energy)
+        energies = polished_energy[:P]
         kernel_seconds += time.perf_counter() - tp
-        exact += P * opt.polish_steps * 2
+        exact += n_candidates * P * opt.polish_steps * 2
     diagnostics = Diagnostics(
         best_energy=np.array(best_history),
         acceptance=np.array(acc_hist),
@@ -455,10 +472,14 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         kernel_seconds=kernel_seconds,
         refine_energy=None if refine_history is None else np.array(refine_history),
     )
-    routes = [best_points[p, : int(best_counts[p])].astype(np.float64) for p in range(P)]
-    for route, (r, *_) in zip(routes, combos):
-        route[0], route[-1] = initial[r][0], initial[r][-1]  # start and end exact
-    return BatchOutcome(points=routes, energies=energies, diagnostics=diagnostics, evaluations=proposals + exact)
+    candidates = []
+    for p, (r, *_) in enumerate(combos):
+        routes = [best_points[c * P + p, : int(best_counts[c * P + p])].astype(np.float64) for c in range(n_candidates)]
+        for route in routes:
+            route[0], route[-1] = initial[r][0], initial[r][-1]  # start and end exact
+        candidates.append(routes)
+    return BatchOutcome(points=[c[0] for c in candidates], energies=energies, diagnostics=diagnostics,
+                        evaluations=proposals + exact, candidates=candidates)
 
 
 @functools.partial(jax.jit, static_argnames=("model",))
@@ -514,7 +535,7 @@ def solve(problem: Problem, seed: int | None = None, progress: bool = False) -> 
     geometry = problem.geometry_object
     initial = [densify(poly, problem.spacing, geometry) for _, poly in families]
     outcome = run_batch(problem, initial, [problem.alpha], seed=seed, progress=progress)
-    evaluated = [evaluate_exact(problem, route) for route in outcome.points]
+    evaluated = [best_exact(problem, routes) for routes in outcome.candidates]
     fallback = [evaluate_exact(problem, route) for route in initial]
     family_rows = []
     candidates = []

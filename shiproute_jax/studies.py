@@ -15,7 +15,7 @@ import numpy as np
 
 from .problem import Problem
 from .route import densify
-from .solver import check_endpoints, default_families, evaluate_exact, run_batch
+from .solver import best_exact, check_endpoints, default_families, evaluate_exact, run_batch
 
 
 @dataclass
@@ -83,7 +83,7 @@ def _study(problem: Problem, alphas, departures, seed, progress, members=None) -
                 best = None
                 for r, (name, _) in enumerate(families):
                     p = ((r * n_alpha + a) * n_dep + d) * n_w + w
-                    annealed = evaluate_exact(problem, outcome.points[p], alpha=alpha, departure_offset=departure, member_weights=weights)
+                    annealed = best_exact(problem, outcome.candidates[p], alpha=alpha, departure_offset=departure, member_weights=weights)
                     start = evaluate_exact(problem, initial[r], alpha=alpha, departure_offset=departure, member_weights=weights)
                     cost = min((annealed, start), key=lambda c: (not c.feasible, c.S))
                     key = (not cost.feasible, cost.S)
