@@ -356,13 +356,19 @@ def plot_convergence(diagnostics, ax=None):
     if best.size:
         rounds = np.arange(best.shape[0])
         many = best.shape[1] > 8
+        refine = getattr(diagnostics, "refine_energy", None)
+        refine = _matrix(refine) if refine is not None else np.zeros((0, best.shape[1]))
         for p in range(best.shape[1]):
-            top.plot(rounds, best[:, p], linewidth=1.0 if many else 1.5, alpha=0.7 if many else 1.0,
-                     label=None if many else f"problem {p}")
+            line, = top.plot(rounds, best[:, p], linewidth=1.0 if many else 1.5, alpha=0.7 if many else 1.0,
+                             label=None if many else f"problem {p}")
+            if refine.size:
+                # The refinement restarts from the best routes split to 2 L_d (legs held there).
+                top.plot(rounds[-1] + np.arange(refine.shape[0]), refine[:, p], linestyle="--", color=line.get_color(),
+                         linewidth=1.0, alpha=line.get_alpha())
         top.legend(fontsize=7, loc="upper right") if not many else None
     top.xaxis.set_major_locator(MaxNLocator(integer=True))
     bottom.xaxis.set_major_locator(MaxNLocator(integer=True))
-    top.set_ylabel("best cost S")
+    top.set_ylabel("best kernel energy\n(S + land penalty; dashed: refinement)", fontsize=8)
     top.set_title("convergence", fontsize=10)
     top.grid(alpha=0.3)
 

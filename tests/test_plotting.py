@@ -136,6 +136,14 @@ def test_plot_convergence_and_ladder(plane, tmp_path):
     fig, ax = plt.subplots()
     assert plotting.plot_convergence(result.diagnostics, ax=ax) is fig  # one slot split in two
     assert len(fig.axes) == 2
+    # With a refinement phase, its history continues each problem's line (dashed).
+    import dataclasses
+
+    refined = dataclasses.replace(result.diagnostics, refine_energy=result.diagnostics.best_energy[-1:] * np.linspace(1.2, 1.0, 5)[:, None])
+    fig = plotting.plot_convergence(refined)
+    top = fig.axes[0]
+    assert len(top.lines) == 2 * refined.best_energy.shape[1]
+    assert top.lines[1].get_xdata()[0] == refined.best_energy.shape[0] - 1 and top.lines[1].get_linestyle() == "--"
     ax = plotting.plot_ladder(result.diagnostics)
     assert ax.get_yscale() == "log"
     check_png(plotting.save_figure(ax.figure, tmp_path / "ladder.png"))
