@@ -14,9 +14,12 @@ from __future__ import annotations
 import pathlib
 from typing import NamedTuple
 
+import typing
+
 import numpy as np
-import xarray as xr
-from scipy import ndimage
+
+if typing.TYPE_CHECKING:  # xarray (about 0.3 s to import) loads only when a file or Dataset is read
+    import xarray as xr
 
 from .errors import InfeasibleProblemError, ShiprouteError
 from .field import Field, uniform_field
@@ -82,6 +85,8 @@ def _open(path: pathlib.Path, origin: str) -> xr.Dataset:
     """The dataset at ``path``, loaded into memory and closed."""
     if not path.is_file():
         raise _fail(origin, f"field file not found: {str(path)!r}")
+    import xarray as xr
+
     try:
         with xr.open_dataset(path) as dataset:
             return dataset.load()
@@ -336,6 +341,8 @@ def _fill_nan(values: np.ndarray, labels: list[str], origin: str) -> np.ndarray:
                     raise _fail(origin, f"{labels[c]} is all NaN at {where}: no valid cell to fill from")
                 key = np.packbits(invalid).tobytes() + bytes(str(invalid.shape), "ascii")
                 if key not in nearest_by_mask:
+                    from scipy import ndimage
+
                     nearest_by_mask[key] = tuple(ndimage.distance_transform_edt(
                         invalid, return_distances=False, return_indices=True))
                 filled[m, t, :, :, c] = slab[nearest_by_mask[key]]
@@ -359,6 +366,8 @@ def load_field(source, geometry: str, departure=None, origin: str = "") -> Loade
     step. ``origin`` names the file in messages (default: the path).
     """
     _check_geometry(geometry)
+    import xarray as xr
+
     if isinstance(source, xr.Dataset):
         dataset, origin = source, origin or "<dataset>"
     elif isinstance(source, (str, pathlib.Path)):
