@@ -218,7 +218,7 @@ def _parse_alphas(text: str):
     return values
 
 
-def _parse_members(text: str, problem) -> list[int] | None:
+def _parse_members(text: str) -> list[int] | None:
     if text.strip() == "all":
         return None
     members = []
@@ -241,7 +241,7 @@ def cmd_sweep(args) -> int:
         sweep = sweep_alpha(problem, alphas, seed=args.seed, progress=not args.quiet)
         what = f"{len(alphas)} alphas"
     else:
-        sweep = sweep_members(problem, _parse_members(args.members, problem), seed=args.seed, progress=not args.quiet)
+        sweep = sweep_members(problem, _parse_members(args.members), seed=args.seed, progress=not args.quiet)
         what = f"{len(sweep.entries)} ensemble members"
     payload = {"results": sweep.results_json(), "wall_seconds": time.perf_counter() - t0}
     _write_json(args.out, payload)

@@ -168,12 +168,13 @@ def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction,
 
     movable = _interior(chain.count, capacity) & (jnp.arange(capacity) % 2 == parity)
     delta = shift_deltas(chain, proposal, context, model, has_land, max_leg)
-    if model.layout.members > 1 and model.ensemble == "worst":
+    joint_test = model.layout.members > 1 and model.ensemble == "worst"
+    if joint_test:
         key_acc, key_joint = jax.random.split(key_acc)
     accept = movable & metropolis(key_acc, delta, temperature)
     new_points = jnp.where(accept[:, None], proposal, points)
     new_chain = make_chain(new_points, chain.count, context, model, has_land, max_leg)
-    if model.layout.members > 1 and model.ensemble == "worst":
+    if joint_test:
         # The worst case is not a sum over legs: shifts judged one by one can
         # together raise another member above the current worst. A second,
         # delayed-acceptance stage (Christen & Fox 2005) tests the joint move

@@ -220,8 +220,7 @@ def create_problem(
         optimiser=optimiser or OptimiserConfig(),
         member_values=member_values,
     )
-    if member_values is not None or ensemble is not None:
-        problem = with_ensemble(problem, "mean" if ensemble is None else ensemble, member_weights)
+    problem = _chosen_ensemble(problem, ensemble, member_weights)
     if obstacles is not None:
         from .obstacles import attach_obstacles
 
@@ -250,6 +249,13 @@ def with_ensemble(problem: Problem, mode, weights=None, origin: str | None = Non
             raise ShiprouteError(f"{where}member weights must be {members} non-negative numbers, not all zero")
         weights = weights / weights.sum()
     return problem.replace(ensemble=mode, member_weights=weights)
+
+
+def _chosen_ensemble(problem: Problem, mode, weights, origin: str | None = None) -> Problem:
+    """The ensemble objective a user asked for; none asked for means the expected cost when the field has members."""
+    if problem.member_values is None and mode is None:
+        return problem
+    return with_ensemble(problem, "mean" if mode is None else mode, weights, origin=origin)
 
 
 def _datetime(value):
@@ -288,10 +294,7 @@ def problem_from_scenario(scenario) -> Problem:
         source=scenario.source,
         member_values=loaded.member_values,
     )
-    spec = scenario.field
-    if problem.member_values is not None or getattr(spec, "ensemble", None) is not None:
-        mode = "mean" if getattr(spec, "ensemble", None) is None else spec.ensemble
-        problem = with_ensemble(problem, mode, getattr(spec, "member_weights", None), origin=scenario.source)
+    problem = _chosen_ensemble(problem, scenario.field.ensemble, scenario.field.member_weights, origin=scenario.source)
     if scenario.obstacles is not None:
         from .obstacles import attach_obstacles, obstacles_from_spec
 

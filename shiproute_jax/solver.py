@@ -226,9 +226,14 @@ def evaluate_exact(problem: Problem, route, alpha=None, departure_offset=None, m
 _evaluate64 = jax.jit(evaluate_route, static_argnames=("model",))
 
 
+def preference(cost: RouteCost) -> tuple:
+    """Sort key of exact costs: feasible routes first, then the lower ``S``."""
+    return (not cost.feasible, cost.S)
+
+
 def best_exact(problem: Problem, routes, **options) -> RouteCost:
     """The best of candidate ``routes`` by exact cost, feasible ones first."""
-    return min((evaluate_exact(problem, route, **options) for route in routes), key=lambda c: (not c.feasible, c.S))
+    return min((evaluate_exact(problem, route, **options) for route in routes), key=preference)
 
 
 def default_families(problem: Problem) -> list[tuple[str, np.ndarray]]:
@@ -319,10 +324,11 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     group_params = jax.tree_util.tree_map(lambda a: jnp.asarray(np.repeat(a, R, axis=0)), params)
     context = Context(params=placement.by_group(group_params), field=placement.everywhere(field), land=placement.everywhere(land))
     ids = np.arange(P) if problem_ids is None else np.asarray(problem_ids)
-    group_keys = _group_keys(seed, jnp.asarray(np.repeat(ids, R), jnp.uint32), jnp.asarray(np.tile(np.arange(R), len(ids)), jnp.uint32))
+    group_ids = np.repeat(ids, R).astype(np.uint64)
+    replica_ids = jnp.asarray(np.tile(np.arange(R), len(ids)), jnp.uint32)
+    group_keys = _group_keys(seed, jnp.asarray(group_ids, jnp.uint32), replica_ids)
     # The refinement phase draws from other streams (problem ids with the top bit set).
-    refine_keys = _group_keys(seed, jnp.asarray(np.repeat(ids, R).astype(np.uint64) | (1 << 31), jnp.uint32),
-                              jnp.asarray(np.tile(np.arange(R), len(ids)), jnp.uint32))
+    refine_keys = _group_keys(seed, jnp.asarray(group_ids | (1 << 31), jnp.uint32), replica_ids)
     group_points = np.broadcast_to(np.repeat(points, R, axis=0)[:, None], (G, K, capacity, 2))
     group_counts = np.broadcast_to(np.repeat(counts, R)[:, None], (G, K))
 
@@ -352,10 +358,12 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     acc_hist, bump_hist, swap_hist, temp_hist = [], [], [], [relative.copy()]
     refine_rounds = opt.refine_rounds if opt.adapt_waypoints else 0
     bar = _progress(config.rounds + refine_rounds, progress)
-    timing = {"compile": 0.0, "kernel": 0.0, "proposals": 0, "exact": 0, "first": True}
+    proposals = exact = 0
+    compile_seconds = kernel_seconds = 0.0
 
     def run_round(state, temperature, step_nm, bump_nm, max_leg_nm):
         """One compiled round, then the host-side adaptation of ladder and step sizes."""
+        nonlocal proposals, exact, compile_seconds, kernel_seconds
         schedule = Schedule(
             temperature=placement.by_group(jnp.asarray(temperature, jnp.float32)),
             step_nm=placement.by_group(jnp.asarray(step_nm, jnp.float32)),
@@ -368,10 +376,12 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         state, stats = tempering_round(state, schedule, context, config.kernel_part(), model, has_land)
         stats = jax.tree_util.tree_map(np.asarray, stats)
         elapsed = time.perf_counter() - tr
-        timing["compile" if timing["first"] else "kernel"] += elapsed
-        timing["first"] = False
-        timing["proposals"] += int(stats.proposals)
-        timing["exact"] += int(stats.evaluations)
+        if acc_hist:  # the first round's wall is mostly compilation
+            kernel_seconds += elapsed
+        else:
+            compile_seconds = elapsed
+        proposals += int(stats.proposals)
+        exact += int(stats.evaluations)
         pooled = lambda a: a.reshape(P, R, -1).sum(1)  # noqa: E731 - pool replicas of a problem
         move_rate = pooled(stats.move_accepted) / np.maximum(pooled(stats.move_proposed), 1)
         bump_rate = pooled(stats.bump_accepted) / np.maximum(pooled(stats.bump_proposed), 1)
@@ -411,14 +421,9 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         # it twice, so the first phase's best can understate the reported
         # cost (by several percent in a field that changes across the leg);
         # here the kernel optimises exactly what will be reported.
-        best_energy = np.asarray(state.best_energy).reshape(P, R * K)
-        pick = best_energy.argmin(-1)
-        points = np.asarray(state.best_points).reshape(P, R * K, capacity, 2)[np.arange(P), pick]
-        counts = np.asarray(state.best_count).reshape(P, R * K)[np.arange(P), pick]
-        points, counts = _split_routes(jnp.asarray(points, jnp.float32), jnp.asarray(counts), jnp.float32(spacing), model)
-        draft_points, draft_counts = np.asarray(points), np.asarray(counts)
-        group_points = jnp.broadcast_to(jnp.repeat(points, R, axis=0)[:, None], (G, K, capacity, 2))
-        group_counts = jnp.broadcast_to(jnp.repeat(counts, R)[:, None], (G, K))
+        draft_points, draft_counts, _ = _best_split(state, P, spacing, model)
+        group_points = jnp.broadcast_to(jnp.repeat(jnp.asarray(draft_points), R, axis=0)[:, None], (G, K, capacity, 2))
+        group_counts = jnp.broadcast_to(jnp.repeat(jnp.asarray(draft_counts), R)[:, None], (G, K))
         group_points, group_counts = placement.by_group((group_points, group_counts))
         chains = build_chains(group_points, group_counts, jnp.float32(spacing), context, model, has_land)
         state = placement.by_group(init_state(refine_keys, chains))
@@ -426,18 +431,10 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         for _ in range(refine_rounds):
             state, temperature, step_nm, bump_nm = run_round(state, temperature, step_nm, bump_nm, 2.0 * spacing)
             refine_history.append(np.asarray(state.best_energy).reshape(P, -1).min(-1))
-    proposals, exact = timing["proposals"], timing["exact"]
-    compile_seconds, kernel_seconds = timing["compile"], timing["kernel"]
     if bar is not None:
         bar.close()
 
-    best_energy = np.asarray(state.best_energy).reshape(P, R * K)
-    pick = best_energy.argmin(-1)
-    best_points = np.asarray(state.best_points).reshape(P, R * K, capacity, 2)[np.arange(P), pick]
-    best_counts = np.asarray(state.best_count).reshape(P, R * K)[np.arange(P), pick]
-    energies = best_energy[np.arange(P), pick]
-    best_points, best_counts = _split_routes(jnp.asarray(best_points, jnp.float32), jnp.asarray(best_counts), jnp.float32(spacing), model)
-    best_points, best_counts = np.asarray(best_points), np.asarray(best_counts)
+    best_points, best_counts, energies = _best_split(state, P, spacing, model)
     # With a refinement phase, the first phase's best (split to 2 L_d) stays a
     # candidate: the kernel ranks routes by a raster-penalised energy, which
     # near a coast can prefer a route the exact check then finds worse. The
@@ -480,6 +477,17 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         candidates.append(routes)
     return BatchOutcome(points=[c[0] for c in candidates], energies=energies, diagnostics=diagnostics,
                         evaluations=proposals + exact, candidates=candidates)
+
+
+def _best_split(state, P: int, spacing: float, model):
+    """Per problem, the best route over its chains, split to 2 L_d, with its kernel energy."""
+    capacity = state.best_points.shape[-2]
+    best_energy = np.asarray(state.best_energy).reshape(P, -1)
+    pick = best_energy.argmin(-1)
+    points = np.asarray(state.best_points).reshape(P, -1, capacity, 2)[np.arange(P), pick]
+    counts = np.asarray(state.best_count).reshape(P, -1)[np.arange(P), pick]
+    points, counts = _split_routes(jnp.asarray(points, jnp.float32), jnp.asarray(counts), jnp.float32(spacing), model)
+    return np.asarray(points), np.asarray(counts), best_energy[np.arange(P), pick]
 
 
 @functools.partial(jax.jit, static_argnames=("model",))
@@ -542,10 +550,10 @@ def solve(problem: Problem, seed: int | None = None, progress: bool = False) -> 
     for (name, _), cost, start_cost in zip(families, evaluated, fallback):
         # The kernel's land test is conservative, so an initial route hugging
         # a coast may beat what the annealer could vouch for: keep the better.
-        chosen = min((c for c in (cost, start_cost)), key=lambda c: (not c.feasible, c.S))
+        chosen = min((cost, start_cost), key=preference)
         family_rows.append({"name": name, "S": chosen.S, "feasible": chosen.feasible, "initial_S": start_cost.S})
         candidates.append(chosen)
-    order = sorted(range(len(candidates)), key=lambda i: (not candidates[i].feasible, candidates[i].S))
+    order = sorted(range(len(candidates)), key=lambda i: preference(candidates[i]))
     best = candidates[order[0]]
     if not best.feasible:
         notes.append("no feasible route was found: the reported route is infeasible")

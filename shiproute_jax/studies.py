@@ -15,7 +15,7 @@ import numpy as np
 
 from .problem import Problem
 from .route import densify
-from .solver import best_exact, check_endpoints, default_families, evaluate_exact, run_batch
+from .solver import best_exact, check_endpoints, default_families, evaluate_exact, preference, run_batch
 
 
 @dataclass
@@ -85,8 +85,8 @@ def _study(problem: Problem, alphas, departures, seed, progress, members=None) -
                     p = ((r * n_alpha + a) * n_dep + d) * n_w + w
                     annealed = best_exact(problem, outcome.candidates[p], alpha=alpha, departure_offset=departure, member_weights=weights)
                     start = evaluate_exact(problem, initial[r], alpha=alpha, departure_offset=departure, member_weights=weights)
-                    cost = min((annealed, start), key=lambda c: (not c.feasible, c.S))
-                    key = (not cost.feasible, cost.S)
+                    cost = min((annealed, start), key=preference)
+                    key = preference(cost)
                     if best is None or key < best[0]:
                         best = (key, cost, name)
                 _, cost, name = best
@@ -120,11 +120,10 @@ def sweep_members(problem: Problem, members=None, seed=None, progress=False) -> 
 
     if problem.member_values is None:
         raise ShiprouteError(f"{problem.source}: sweep_members needs a field with a member (or number) dimension")
-    if problem.members == 1:
-        problem = problem.with_ensemble("mean")
+    problem = problem.with_ensemble("mean")  # one-hot weightings of the mean select single members
     count = problem.members
     members = list(range(count)) if members is None else [int(m) for m in members]
     bad = [m for m in members if not 0 <= m < count]
     if bad:
         raise ShiprouteError(f"{problem.source}: ensemble member {bad[0]} does not exist (the field has {count} members)")
-    return _study(problem.with_ensemble("mean"), [problem.alpha], [problem.departure_offset_hours], seed, progress, members=members)
+    return _study(problem, [problem.alpha], [problem.departure_offset_hours], seed, progress, members=members)
