@@ -66,9 +66,28 @@ def make_chain(points, count, context: Context, model: CostModel, has_land: bool
     return Chain(points, count, evaluation, energy, jnp.isfinite(energy))
 
 
-def metropolis(key, delta, temperature):
-    """Accept with probability ``min(1, exp(-delta / temperature))``; never a non-finite delta."""
-    log_u = jnp.log(jax.random.uniform(key, jnp.shape(delta), minval=1e-38, maxval=1.0))
+def uniform_draws(key, shape):
+    """All the uniform numbers in [0, 1) a move needs, from one PRNG call.
+
+    Each ``jax.random`` call site inlines its own copy of the threefry hash
+    into the compiled program; drawing once and slicing keeps the kernel
+    small, which is most of its compile time.
+    """
+    return jax.random.uniform(key, shape)
+
+
+def normal_from_uniform(u):
+    """Standard normal deviates from uniforms in [0, 1) (the inverse CDF, as ``jax.random.normal``)."""
+    low = jnp.nextafter(jnp.asarray(-1.0, u.dtype), jnp.asarray(0.0, u.dtype))
+    return jnp.sqrt(jnp.asarray(2.0, u.dtype)) * jax.lax.erf_inv(low + u * (1.0 - low))
+
+
+def metropolis(u, delta, temperature):
+    """Accept with probability ``min(1, exp(-delta / temperature))``; never a non-finite delta.
+
+    ``u`` is a uniform draw in [0, 1) of the shape of ``delta``.
+    """
+    log_u = jnp.log(jnp.maximum(u, 1e-38))
     return jnp.isfinite(delta) & (log_u * temperature < -delta)
 
 
@@ -82,16 +101,20 @@ def _interior(count, capacity):
     return (index > 0) & (index < count - 1)
 
 
-def _directions(key, evaluation, capacity, guided_fraction):
-    """Random directions, or +-z at each waypoint with probability ``guided_fraction``."""
-    key_phi, key_guided, key_sign = jax.random.split(key, 3)
-    random_phi = jax.random.uniform(key_phi, (capacity,), maxval=2 * jnp.pi)
-    z = evaluation.z if evaluation.z.ndim == 2 else evaluation.z.mean(axis=1)  # an ensemble: the members' mean
-    z = jnp.concatenate([z, z[-1:]], axis=0)
-    sign = jnp.where(jax.random.bernoulli(key_sign, 0.5, (capacity,)), 0.0, jnp.pi)
-    guided_phi = jnp.arctan2(z[:, 1], z[:, 0]) + sign
-    guided = jax.random.bernoulli(key_guided, guided_fraction, (capacity,))
-    return jnp.where(guided, guided_phi, random_phi)
+def _directions(u_phi, u_guided, u_sign, z, guided_fraction):
+    """Random directions, or +-z with probability ``guided_fraction``, from uniform draws.
+
+    ``z[(..., 2)]`` is the response vector where each direction is drawn.
+    """
+    random_phi = 2 * jnp.pi * u_phi
+    guided_phi = jnp.arctan2(z[..., 1], z[..., 0]) + jnp.where(u_sign < 0.5, 0.0, jnp.pi)
+    return jnp.where(u_guided < guided_fraction, guided_phi, random_phi)
+
+
+def _waypoint_z(evaluation):
+    """``(n, 2)`` response vector at every waypoint (the last repeats; an ensemble: the members' mean)."""
+    z = evaluation.z if evaluation.z.ndim == 2 else evaluation.z.mean(axis=1)
+    return jnp.concatenate([z, z[-1:]], axis=0)
 
 
 def shift_deltas(chain: Chain, proposal, context: Context, model: CostModel, has_land: bool, max_leg=None):
@@ -161,17 +184,15 @@ def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction,
     """Red-black waypoint shifts for all interior waypoints ``k % 2 == parity``."""
     points, ev = chain.points, chain.evaluation
     capacity = points.shape[0]
-    key_dir, key_len, key_acc = jax.random.split(key, 3)
-    phi = _directions(key_dir, ev, capacity, guided_fraction)
-    distance = step_nm * jax.random.normal(key_len, (capacity,))
+    joint_test = model.layout.members > 1 and model.ensemble == "worst"
+    u = uniform_draws(key, (6 if joint_test else 5, capacity))
+    phi = _directions(u[0], u[1], u[2], _waypoint_z(ev), guided_fraction)
+    distance = step_nm * normal_from_uniform(u[3])
     proposal = model.geometry.displace(points, distance, phi)
 
     movable = _interior(chain.count, capacity) & (jnp.arange(capacity) % 2 == parity)
     delta = shift_deltas(chain, proposal, context, model, has_land, max_leg)
-    joint_test = model.layout.members > 1 and model.ensemble == "worst"
-    if joint_test:
-        key_acc, key_joint = jax.random.split(key_acc)
-    accept = movable & metropolis(key_acc, delta, temperature)
+    accept = movable & metropolis(u[4], delta, temperature)
     new_points = jnp.where(accept[:, None], proposal, points)
     new_chain = make_chain(new_points, chain.count, context, model, has_land, max_leg)
     if joint_test:
@@ -182,7 +203,7 @@ def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction,
         # (which is zero for an additive cost, so it never fires there).
         surrogate = jnp.sum(jnp.where(accept, delta, 0.0))
         joint = _delta(new_chain.energy, chain.energy) - surrogate
-        keep = (joint == -jnp.inf) | metropolis(key_joint, joint, temperature)
+        keep = (joint == -jnp.inf) | metropolis(u[5, 0], joint, temperature)
         new_chain = jax.tree_util.tree_map(lambda new, old: jnp.where(keep, new, old), new_chain, chain)
         accept = accept & keep
     return new_chain, jnp.sum(accept), jnp.sum(movable)
@@ -191,15 +212,16 @@ def sweep_move(key, chain: Chain, parity, temperature, step_nm, guided_fraction,
 def single_move(key, chain: Chain, temperature, step_nm, guided_fraction, context: Context, model: CostModel, has_land: bool, max_leg=None):
     """The paper's move: one random interior waypoint, shifted, exact Metropolis test."""
     capacity = chain.points.shape[0]
-    key_k, key_dir, key_len, key_acc = jax.random.split(key, 4)
-    k = jax.random.randint(key_k, (), 1, jnp.maximum(chain.count - 1, 2))
-    phi = _directions(key_dir, chain.evaluation, capacity, guided_fraction)[k]
-    distance = step_nm * jax.random.normal(key_len, ())
+    u = uniform_draws(key, (6,))
+    interior_count = jnp.maximum(chain.count - 2, 1)
+    k = jnp.minimum(1 + jnp.floor(u[0] * interior_count).astype(jnp.int32), interior_count)
+    phi = _directions(u[1], u[2], u[3], _waypoint_z(chain.evaluation)[k], guided_fraction)
+    distance = step_nm * normal_from_uniform(u[4])
     moved = model.geometry.displace(chain.points[k], distance, phi)
     proposal_points = chain.points.at[k].set(moved)
     proposal = make_chain(proposal_points, chain.count, context, model, has_land, max_leg)
     movable = chain.count > 2
-    accept = movable & metropolis(key_acc, _delta(proposal.energy, chain.energy), temperature)
+    accept = movable & metropolis(u[5], _delta(proposal.energy, chain.energy), temperature)
     new_chain = jax.tree_util.tree_map(lambda new, old: jnp.where(accept, new, old), proposal, chain)
     return new_chain, accept.astype(jnp.int32), movable.astype(jnp.int32)
 
@@ -210,18 +232,18 @@ def bump_move(key, chain: Chain, temperature, bump_nm, probability, context: Con
     The move is tried with ``probability`` (the optimiser's ``bump_fraction``).
     """
     capacity = chain.points.shape[0]
-    key_c, key_w, key_a, key_phi, key_acc, key_try = jax.random.split(key, 6)
+    u = uniform_draws(key, (6,))
     interior_count = jnp.maximum(chain.count - 2, 1).astype(jnp.float32)
-    centre = 1.0 + jax.random.uniform(key_c) * interior_count
-    width = jnp.exp(jax.random.uniform(key_w) * jnp.log(jnp.maximum(interior_count / 2, 1.0)))
-    amplitude = bump_nm * jax.random.normal(key_a)
-    phi = jax.random.uniform(key_phi, maxval=2 * jnp.pi)
+    centre = 1.0 + u[0] * interior_count
+    width = jnp.exp(u[1] * jnp.log(jnp.maximum(interior_count / 2, 1.0)))
+    amplitude = bump_nm * normal_from_uniform(u[2])
+    phi = 2 * jnp.pi * u[3]
     index = jnp.arange(capacity)
     profile = jnp.exp(-0.5 * ((index - centre) / width) ** 2) * _interior(chain.count, capacity)
     proposal_points = model.geometry.displace(chain.points, amplitude * profile, jnp.full((capacity,), phi))
     proposal_points = jnp.where(_interior(chain.count, capacity)[:, None], proposal_points, chain.points)
     proposal = make_chain(proposal_points, chain.count, context, model, has_land, max_leg)
-    movable = (chain.count > 2) & jax.random.bernoulli(key_try, probability)
-    accept = movable & metropolis(key_acc, _delta(proposal.energy, chain.energy), temperature)
+    movable = (chain.count > 2) & (u[5] < probability)
+    accept = movable & metropolis(u[4], _delta(proposal.energy, chain.energy), temperature)
     new_chain = jax.tree_util.tree_map(lambda new, old: jnp.where(accept, new, old), proposal, chain)
     return new_chain, accept.astype(jnp.int32), movable.astype(jnp.int32)

@@ -62,13 +62,16 @@ def polish_route(points, count, context: Context, model: CostModel, has_land: bo
         return value
 
     # Backtracking compiles in about two thirds of the time of the default
-    # zoom line search and polished the test routes to the same cost.
-    optimiser = optax.lbfgs(linesearch=optax.scale_by_backtracking_linesearch(max_backtracking_steps=12, store_grad=True))
-    value_and_grad = optax.value_and_grad_from_state(objective)
+    # zoom line search and polished the test routes to the same cost. Its
+    # trials evaluate the value only (store_grad=False): one backward pass
+    # fewer in the program, about 0.8 s less to trace and compile, for one
+    # extra forward evaluation per step.
+    optimiser = optax.lbfgs(linesearch=optax.scale_by_backtracking_linesearch(max_backtracking_steps=12, store_grad=False))
+    value_and_grad = jax.value_and_grad(objective)
 
     def step(carry, _):
         offsets, opt_state = carry
-        value, grad = value_and_grad(offsets, state=opt_state)
+        value, grad = value_and_grad(offsets)
         grad = jnp.where(jnp.isfinite(grad), grad, 0.0)
         updates, opt_state = optimiser.update(grad, opt_state, offsets, value=value, grad=grad, value_fn=objective)
         return (optax.apply_updates(offsets, updates), opt_state), value

@@ -176,12 +176,12 @@ def params_for(problem: Problem, alpha=None, departure_offset=None, dtype=np.flo
 
 
 def _field_as(field: Field, dtype) -> Field:
-    return Field(*(jnp.asarray(np.asarray(a), dtype) for a in field))
+    return Field(*(jnp.asarray(np.asarray(a, dtype)) for a in field))
 
 
 def _land_of(problem: Problem, dtype):
     land = problem_land(problem)
-    return type(land)(*(jnp.asarray(np.asarray(a), dtype) for a in land))
+    return type(land)(*(jnp.asarray(np.asarray(a, dtype)) for a in land))
 
 
 def problem_land(problem: Problem):
@@ -325,30 +325,30 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     context = Context(params=placement.by_group(group_params), field=placement.everywhere(field), land=placement.everywhere(land))
     ids = np.arange(P) if problem_ids is None else np.asarray(problem_ids)
     group_ids = np.repeat(ids, R).astype(np.uint64)
-    replica_ids = jnp.asarray(np.tile(np.arange(R), len(ids)), jnp.uint32)
-    group_keys = _group_keys(seed, jnp.asarray(group_ids, jnp.uint32), replica_ids)
+    replica_ids = jnp.asarray(np.tile(np.arange(R), len(ids)).astype(np.uint32))
+    group_keys = _group_keys(seed, jnp.asarray(group_ids.astype(np.uint32)), replica_ids)
     # The refinement phase draws from other streams (problem ids with the top bit set).
-    refine_keys = _group_keys(seed, jnp.asarray(group_ids | (1 << 31), jnp.uint32), replica_ids)
+    refine_keys = _group_keys(seed, jnp.asarray((group_ids | (1 << 31)).astype(np.uint32)), replica_ids)
     group_points = np.broadcast_to(np.repeat(points, R, axis=0)[:, None], (G, K, capacity, 2))
     group_counts = np.broadcast_to(np.repeat(counts, R)[:, None], (G, K))
 
     spacing = problem.spacing
-    group_points, group_counts = placement.by_group((jnp.asarray(group_points, jnp.float32), jnp.asarray(group_counts)))
-    chains = build_chains(group_points, group_counts, jnp.float32(spacing), context, model, has_land)
+    group_points, group_counts = placement.by_group((jnp.asarray(group_points.astype(np.float32)), jnp.asarray(group_counts)))
+    chains = build_chains(group_points, group_counts, np.float32(spacing), context, model, has_land)
     state = placement.by_group(init_state(group_keys, chains))
     ev = state.chains.evaluation
     scale = np.asarray(
-        params.alpha.repeat(R) * np.asarray(ev.T[:, 0])
-        + (1 - params.alpha.repeat(R)) * np.abs(np.asarray(ev.leg_comfort[:, 0])).sum(-1)
+        params.alpha.repeat(R) * np.asarray(ev.T)[:, 0]
+        + (1 - params.alpha.repeat(R)) * np.abs(np.asarray(ev.leg_comfort)[:, 0]).sum(-1)
     )
     scale = np.maximum(scale, 1e-6 * np.maximum(np.asarray(ev.T[:, 0]), 1e-6))
     if has_land:
         # A shortfall of one nm of provable clearance costs as much as ten
         # times a whole route's cost scale per waypoint spacing.
-        weight = jnp.asarray(10.0 * float(scale.max()) / spacing, jnp.float32)
+        weight = jnp.asarray(np.float32(10.0 * float(scale.max()) / spacing))
         land = land._replace(weight=placement.everywhere(weight))
         context = context._replace(land=land)
-        chains = build_chains(group_points, group_counts, jnp.float32(spacing), context, model, has_land)
+        chains = build_chains(group_points, group_counts, np.float32(spacing), context, model, has_land)
         state = placement.by_group(init_state(group_keys, chains))
     relative = np.geomspace(opt.t_cold, opt.t_hot, K) if K > 1 else np.array([opt.t_cold])
     temperature = scale[:, None] * relative[None, :]
@@ -365,12 +365,12 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         """One compiled round, then the host-side adaptation of ladder and step sizes."""
         nonlocal proposals, exact, compile_seconds, kernel_seconds
         schedule = Schedule(
-            temperature=placement.by_group(jnp.asarray(temperature, jnp.float32)),
-            step_nm=placement.by_group(jnp.asarray(step_nm, jnp.float32)),
-            bump_nm=placement.by_group(jnp.asarray(bump_nm, jnp.float32)),
-            guided_fraction=jnp.float32(opt.guided_fraction),
-            bump_fraction=jnp.float32(opt.bump_fraction),
-            max_leg_nm=jnp.float32(max_leg_nm),
+            temperature=placement.by_group(jnp.asarray(np.asarray(temperature, np.float32))),
+            step_nm=placement.by_group(jnp.asarray(np.asarray(step_nm, np.float32))),
+            bump_nm=placement.by_group(jnp.asarray(np.asarray(bump_nm, np.float32))),
+            guided_fraction=np.float32(opt.guided_fraction),
+            bump_fraction=np.float32(opt.bump_fraction),
+            max_leg_nm=np.float32(max_leg_nm),
         )
         tr = time.perf_counter()
         state, stats = tempering_round(state, schedule, context, config.kernel_part(), model, has_land)
@@ -408,7 +408,7 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         # can fire at the next adaptation.
         state, temperature, step_nm, bump_nm = run_round(state, temperature, step_nm, bump_nm, 3.0 * spacing)
         if opt.adapt_waypoints and (round_index + 1) % config.adapt_waypoints_every == 0 and round_index + 1 < config.rounds:
-            chains = build_chains(state.chains.points, state.chains.count, jnp.float32(spacing), context, model, has_land)
+            chains = build_chains(state.chains.points, state.chains.count, np.float32(spacing), context, model, has_land)
             state = replace_chains(state, chains)
         best_history.append(np.asarray(state.best_energy).reshape(P, -1).min(-1))
         if _converged(best_history, opt.patience, config.rounds):
@@ -422,10 +422,10 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         # cost (by several percent in a field that changes across the leg);
         # here the kernel optimises exactly what will be reported.
         draft_points, draft_counts, _ = _best_split(state, P, spacing, model)
-        group_points = jnp.broadcast_to(jnp.repeat(jnp.asarray(draft_points), R, axis=0)[:, None], (G, K, capacity, 2))
-        group_counts = jnp.broadcast_to(jnp.repeat(jnp.asarray(draft_counts), R)[:, None], (G, K))
+        group_points = jnp.asarray(np.broadcast_to(np.repeat(draft_points, R, axis=0)[:, None], (G, K, capacity, 2)).astype(np.float32))
+        group_counts = jnp.asarray(np.broadcast_to(np.repeat(draft_counts, R)[:, None], (G, K)).astype(np.int32))
         group_points, group_counts = placement.by_group((group_points, group_counts))
-        chains = build_chains(group_points, group_counts, jnp.float32(spacing), context, model, has_land)
+        chains = build_chains(group_points, group_counts, np.float32(spacing), context, model, has_land)
         state = placement.by_group(init_state(refine_keys, chains))
         refine_history = [np.asarray(state.best_energy).reshape(P, -1).min(-1)]
         for _ in range(refine_rounds):
@@ -448,8 +448,8 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
         stacked = jax.tree_util.tree_map(lambda a: jnp.asarray(np.concatenate([a] * n_candidates)), params)
         problem_context = Context(params=stacked, field=field, land=context.land)
         polished, chains = polish_routes(
-            jnp.asarray(best_points, jnp.float32), jnp.asarray(best_counts), problem_context, model, has_land,
-            opt.polish_steps, jnp.float32(2.0 * spacing),
+            jnp.asarray(best_points.astype(np.float32)), jnp.asarray(best_counts), problem_context, model, has_land,
+            opt.polish_steps, np.float32(2.0 * spacing),
         )
         best_points, polished_energy = np.asarray(polished), np.asarray(chains.energy)
         energies = polished_energy[:P]
@@ -486,7 +486,7 @@ def _best_split(state, P: int, spacing: float, model):
     pick = best_energy.argmin(-1)
     points = np.asarray(state.best_points).reshape(P, -1, capacity, 2)[np.arange(P), pick]
     counts = np.asarray(state.best_count).reshape(P, -1)[np.arange(P), pick]
-    points, counts = _split_routes(jnp.asarray(points, jnp.float32), jnp.asarray(counts), jnp.float32(spacing), model)
+    points, counts = _split_routes(jnp.asarray(points.astype(np.float32)), jnp.asarray(counts), np.float32(spacing), model)
     return np.asarray(points), np.asarray(counts), best_energy[np.arange(P), pick]
 
 

@@ -127,7 +127,7 @@ def swap_group(key, energy, level, temperature, parity):
     log_ratio = (beta[:-1] - beta[1:]) * (energy_at[:-1] - energy_at[1:])
     log_ratio = jnp.nan_to_num(log_ratio, nan=-jnp.inf, posinf=jnp.inf, neginf=-jnp.inf)
     attempt = (jnp.arange(K - 1) % 2) == parity
-    log_u = jnp.log(jax.random.uniform(key, (K - 1,), minval=1e-38, maxval=1.0))
+    log_u = jnp.log(jnp.maximum(jax.random.uniform(key, (K - 1,)), 1e-38))
     accept = attempt & (log_u < log_ratio)
     rejection = jnp.where(attempt, 1.0 - jnp.exp(jnp.minimum(log_ratio, 0.0)), 0.0)
     up = jnp.concatenate([accept, jnp.zeros((1,), bool)])

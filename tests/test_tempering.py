@@ -106,3 +106,34 @@ def test_single_move_mode_runs_and_improves():
     problem = _problem(optimiser=SMALL.replace(move="single", rounds=4))
     out = run_batch(problem, _initial(problem), [0.9])
     assert out.diagnostics.best_energy[-1, 0] < out.diagnostics.best_energy[0, 0]
+
+
+def test_normal_from_uniform_is_standard_normal():
+    from scipy import stats
+
+    from shiproute_jax.moves import normal_from_uniform, uniform_draws
+
+    u = uniform_draws(jax.random.PRNGKey(3), (20000,))
+    assert float(u.min()) >= 0.0 and float(u.max()) < 1.0
+    z = np.asarray(normal_from_uniform(u), np.float64)
+    assert np.all(np.isfinite(z))
+    # A wrong transform (a missing sqrt(2), a shifted or halved range) fails this at any seed.
+    assert stats.kstest(z, "norm").pvalue > 1e-3
+    assert abs(z.mean()) < 0.03 and abs(z.std() - 1.0) < 0.03
+    # Edge draws stay finite: u = 0 maps to the lowest float32 deviate, not -inf.
+    assert np.isfinite(float(normal_from_uniform(jnp.float32(0.0))))
+
+
+@pytest.mark.parametrize("delta_over_t", [0.0, 0.5, 2.0])
+def test_metropolis_accepts_with_probability_exp_minus_delta_over_t(delta_over_t):
+    from shiproute_jax.moves import metropolis, uniform_draws
+
+    n, temperature = 40000, 0.7
+    u = uniform_draws(jax.random.PRNGKey(11), (n,))
+    accepted = np.asarray(metropolis(u, jnp.full((n,), delta_over_t * temperature), temperature))
+    expected = min(1.0, np.exp(-delta_over_t))
+    assert abs(accepted.mean() - expected) < 4 * np.sqrt(expected * (1 - expected) / n) + 1e-9
+    # A non-finite change is never accepted, an improvement always is.
+    assert not bool(metropolis(jnp.float32(0.0), jnp.float32(np.inf), temperature))
+    assert not bool(metropolis(jnp.float32(0.5), jnp.float32(np.nan), temperature))
+    assert bool(metropolis(jnp.float32(0.999), jnp.float32(-1e-6), temperature))
