@@ -63,6 +63,7 @@ TARGET = 1.003
 ALL_CASES = ("beam", "inverted", "islands", "sheltered")
 LONG_ROUNDS = 48  # the sheltered case's long project run (default 24)
 SA_SCHEDULE = 20000  # paper_sa's default budget: a variant that cools over it instead of over the time limit
+PROJECT = "project (solve, defaults)"
 QUICK_OPTIMISER = {"rounds": 2, "steps_per_round": 10, "polish_steps": 10}
 
 
@@ -138,10 +139,11 @@ def run_case(name, args, seeds):
         extra = {"compile_s": run["compile_s"], "family": run["family"], "feasible": run["feasible"],
                  "kept_initial": run["kept_initial"],
                  "round_hit": run["round_hit"], "warm_wall_s": run.get("warm_wall_s"),
+                 "warm_time_to_target_s": run.get("warm_time_to_target_s"),
                  "kernel_gap": abs(run["S"] - run["S_reference"]) / abs(run["S_reference"]),
                  "max_leg": _max_leg(run["route"]), "kernel_vs_final": run["kernel_best_vs_final"],
                  "kernel_round_hit": run["kernel_round_hit"]}
-        records.append(("project (solve, defaults)" + (" [quick: 2 short rounds]" if args.quick else ""), run["seed"],
+        records.append((PROJECT + (" [quick: 2 short rounds]" if args.quick else ""), run["seed"],
                         run["S_reference"], run["wall_s"], run["time_to_target_s"], run["evaluations"], extra))
     variants = [(b, b, None) for b in BASELINE_NAMES]
     variants.insert(1, ("paper_sa", f"paper_sa (cooling over {SA_SCHEDULE} evaluations)", SA_SCHEDULE))
@@ -216,12 +218,49 @@ def summarise(case, S_opt, records, n_seeds, extras=None):
             if capped_gaps:
                 notes.append(f"S/S_capped - 1 = {median(capped_gaps):.2e}")
         med_gap = median(gaps)
+        warm_hits = [r[6].get("warm_time_to_target_s", r[4]) for r in rs]
         rows.append([
             case.name, solver, fmt(median([r[3] for r in rs]), ".2f"),
             _hit_time(t_hit, len(rs)),
+            _hit_time([t for t in warm_hits if t is not None], len(rs)) if solver.startswith("project") else "(same)",
             fmt(med_gap, ".2e") if med_gap is not None and np.isfinite(med_gap) else "inf (no feasible route)",
             f"{reached}/{len(rs)}", fmt(median([r[5] for r in rs]), ".3g"), "; ".join(notes),
         ])
+    return rows
+
+
+def median_time_to_target(times):
+    """Median over every seed, a seed that missed the target counting as never (None when most missed)."""
+    ordered = sorted(math.inf if t is None else float(t) for t in times)
+    if not ordered:
+        return None
+    n = len(ordered)
+    mid = ordered[n // 2] if n % 2 else 0.5 * (ordered[n // 2 - 1] + ordered[n // 2])
+    return mid if math.isfinite(mid) else None
+
+
+def head_to_head(case_records):
+    """Rows: per case, the project's cold and warm time to target against the fastest baseline's."""
+    rows = []
+    for case_name, records in case_records:
+        project = [r for r in records if r[0].startswith("project")]
+        cold = median_time_to_target([r[4] for r in project])
+        warm = median_time_to_target([r[6].get("warm_time_to_target_s") for r in project])
+        best_name, best = None, None
+        for solver in dict.fromkeys(r[0] for r in records if not r[0].startswith("project")):
+            t = median_time_to_target([r[4] for r in records if r[0] == solver])
+            if t is not None and (best is None or t < best):
+                best_name, best = solver, t
+        def ratio(mine):
+            if mine is None:
+                return "project did not reach it"
+            if best is None:
+                return "only the project reached it"
+            return f"{best / mine:.2f}"
+        rows.append([case_name, fmt(cold, ".2f") if cold is not None else "not reached",
+                     fmt(warm, ".2f") if warm is not None else "not reached",
+                     best_name or "none reached it", fmt(best, ".2f") if best is not None else "-",
+                     ratio(warm), ratio(cold)])
     return rows
 
 
@@ -239,26 +278,36 @@ def main(argv=None):
     parser.add_argument("--time-limit", type=float, default=None, help="baseline time limit s (default 10; quick: 1.5)")
     parser.add_argument("--cases", default=",".join(ALL_CASES))
     parser.add_argument("--islands", type=int, default=2, help="islands in the islands case (2: 4 bypass families)")
-    parser.add_argument("--warm", action="store_true", help="also time a warm repeat of each project seed")
+    parser.add_argument("--no-warm", dest="warm", action="store_false",
+                        help="skip the warm repeat of each project seed (same process, kernels compiled)")
     args = parser.parse_args(argv)
     seeds = [int(s) for s in (args.seeds or ("0" if args.quick else "0,1,2")).split(",")]
     if args.time_limit is None:
         args.time_limit = 1.5 if args.quick else 10.0
     t0 = time.perf_counter()
     machine = machine_line()
-    rows, provenance_lines = [], []
+    rows, provenance_lines, case_records = [], [], []
     for name in args.cases.split(","):
         case, S_opt, provenance, records, extras = run_case(name.strip(), args, seeds)
         rows += summarise(case, S_opt, records, len(seeds), extras)
+        case_records.append((case.name, records))
         provenance_lines.append(f"- `{case.name}`: {case.note}. S_opt = {S_opt:.6g}: {provenance}.")
         print(f"[{name}] done at {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
-    headers = ["case", "solver", "median wall s", "median time to target s", "median S/S_opt - 1",
+    headers = ["case", "solver", "median wall s", "median time to target s", "warm: median time to target s", "median S/S_opt - 1",
                f"reached {TARGET - 1:.1%} target", "median evaluations", "notes"]
     text = markdown_table(headers, rows)
+    text += ("\n\nHead to head: median time to target over the seeds (a seed that missed counts as never; "
+             "'not reached' when most missed), the project cold (fresh process, compilation included) and warm "
+             "(the same solve repeated in that process, kernels compiled), against the fastest baseline; "
+             "ratio = baseline / project, above 1 = the project is ahead.\n\n")
+    text += markdown_table(["case", "project cold s", "project warm s", "fastest baseline", "its time s",
+                            "ratio (warm)", "ratio (cold)"], head_to_head(case_records))
     text += (
         f"\n\nTarget: S <= {TARGET} S_opt. Seeds {','.join(map(str, seeds))}; baseline time limit {args.time_limit:g} s; "
         f"total benchmark time {time.perf_counter() - t0:.0f} s. Machine: {machine}.\n"
-        "Project wall = a fresh process per seed, from the `solve` call (JAX compilation included); its time to target "
+        "Project wall = a fresh process per seed, from the `solve` call (JAX compilation included); 'warm' repeats the "
+        "same call in that process (same seed, compiled kernels: what a notebook or batch user pays after the first "
+        "solve of a shape); the baselines have nothing to compile, so their one time serves both. Its time to target "
         "is the end of the first compiled tempering round whose best kernel energy is within target, or the whole call "
         "when only the returned route is ('hit at round final' / 'initial route'). Project "
         "'evaluations' = waypoint proposals + exact route evaluations (a proposal re-costs two legs), baselines' = "

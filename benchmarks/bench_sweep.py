@@ -18,13 +18,15 @@ the sum over its alphas. Speed-up = NumPy total wall / project cold CLI wall.
 
 Matched quality (the study of at most 16 alphas): the project reaches far
 below 0.3%, so NumPy is also timed to the project's own worst gap and to
-1e-4 and 1e-5. Each alpha gets two more runs without a target, cooling over
-the default budget and over ``--matched-evaluations`` (limit
-``--matched-limit`` s each); NumPy's time to a level is the earlier of the
-two runs' first arrival there (read from their improvement histories): the
-schedule is chosen for NumPy after the fact, in its favour. An alpha that
-reached a level in neither run counts with the shorter run's time, and the
-speed-up is then marked as a lower bound (>=).
+1e-4 and 1e-5. Each alpha gets three more runs: two without a target,
+cooling over the default budget and over ``--matched-evaluations`` (limit
+``--matched-limit`` s each), and one cooling over ``--precise-evaluations``
+(limit ``--precise-limit`` s) that stops once it reaches the project's worst
+gap. NumPy's time to a level is the earliest of the runs' first arrivals
+there (read from their improvement histories): the schedule is chosen for
+NumPy after the fact, in its favour. An alpha that reached a level in no run
+counts with the shortest run's time, and the speed-up is then marked as a
+lower bound (>=).
 """
 
 from __future__ import annotations
@@ -102,6 +104,9 @@ def main(argv=None):
                         help="paper_sa's evaluation budget, over which it cools (its default 20000); 0 = cool over the time limit")
     parser.add_argument("--matched-evaluations", type=int, default=100000, help="the slow-cooling NumPy run's budget")
     parser.add_argument("--matched-limit", type=float, default=None, help="its time limit per alpha, s (default 20; quick 3)")
+    parser.add_argument("--precise-evaluations", type=int, default=None,
+                        help="a third, slower NumPy schedule, stopped once it reaches the project's worst gap (default 300000; quick 30000)")
+    parser.add_argument("--precise-limit", type=float, default=None, help="its time limit per alpha, s (default 60; quick 3)")
     args = parser.parse_args(argv)
     sizes = sorted(int(s) for s in (args.sizes or ("4" if args.quick else "16,64")).split(","))
     args.sa_evaluations = args.sa_evaluations or None
@@ -136,11 +141,15 @@ def main(argv=None):
     matched_n = max([n for n in sizes if n <= 16] or [sizes[0]])
     matched_alphas = studies[matched_n]
     matched_limit = args.matched_limit if args.matched_limit is not None else (3.0 if args.quick else 20.0)
-    schedules = (args.sa_evaluations or 20000, args.matched_evaluations)
-    untargeted = {}  # alpha -> the runs of both schedules without a target, for their histories
+    precise = args.precise_evaluations or (30000 if args.quick else 300000)
+    precise_limit = args.precise_limit if args.precise_limit is not None else (3.0 if args.quick else 60.0)
+    schedules = (args.sa_evaluations or 20000, args.matched_evaluations, precise)
+    project_worst = max(project[matched_n]["gaps"].values())
+    untargeted = {}  # alpha -> the runs of every schedule (the last stops at the project's worst gap), for their histories
     for a in matched_alphas:
         ref = reference_problem(problem.replace(alpha=a))
-        untargeted[a] = [sa(ref, 19, args.seed, budget, matched_limit) for budget in schedules]
+        untargeted[a] = [sa(ref, 19, args.seed, budget, matched_limit) for budget in schedules[:2]]
+        untargeted[a].append(sa(ref, 19, args.seed, precise, precise_limit, target_S=(1 + project_worst) * closed[a][1]))
         numpy_runs[a]["slow_wall"] = untargeted[a][1]["wall_seconds"]
         numpy_runs[a]["slow_gap"] = untargeted[a][1]["S"] / closed[a][1] - 1
     spent = sum(r["wall_seconds"] for runs in untargeted.values() for r in runs)
@@ -178,8 +187,10 @@ def main(argv=None):
         ratio = total / p["wall"]
         matched_rows.append([f"{level:.1e}", f"{within}/{matched_n}", f"{p['wall']:.2f}", f"{reached}/{matched_n}",
                              ("≥ " if bound else "") + f"{total:.2f}", ("≥ " if bound else "") + f"{ratio:.2f}"])
-    text += (f"\n\nMatched quality, {matched_n} alphas (NumPy: the earlier of its {schedules[0]}- and "
-             f"{schedules[1]}-evaluation schedules, run without a target; limit {matched_limit:g} s per alpha and run):\n\n")
+    text += (f"\n\nMatched quality, {matched_n} alphas (NumPy: per alpha and level, the earliest arrival of its "
+             f"{schedules[0]}- and {schedules[1]}-evaluation schedules, run without a target, limit {matched_limit:g} s "
+             f"each, and of a {schedules[2]}-evaluation schedule stopped at the project's worst gap, limit "
+             f"{precise_limit:g} s):\n\n")
     text += markdown_table(["quality level S/S* - 1", "project alphas within", "project cold CLI wall s", "NumPy alphas reached",
                             "NumPy total wall s", "speed-up (NumPy / project)"], matched_rows)
 
