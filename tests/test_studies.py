@@ -4,6 +4,7 @@ import os
 import pathlib
 import subprocess
 import sys
+import textwrap
 
 import numpy as np
 import pytest
@@ -48,22 +49,33 @@ def test_departure_sweep_in_a_time_dependent_field():
 
 @pytest.mark.slow
 def test_two_host_devices_give_the_same_routes_as_one():
-    script = (
-        "import numpy as np, jax;"
-        "from shiproute_jax import create_problem, OptimiserConfig;"
-        "from shiproute_jax.solver import run_batch;"
-        "from shiproute_jax.route import densify;"
-        "import sys;"
-        "n=int(sys.argv[1]);"
-        "p=create_problem([0,0],[100,0],wave=[0,1.2],speed=10,alpha=0.9,comfort_model='beam',spacing=10,"
-        "optimiser=OptimiserConfig(devices=n,replicas=2,rounds=3,polish=False));"
-        "init=[densify(np.array([p.start,p.end]),10,p.geometry_object)];"
-        "out=run_batch(p,init,[0.7,0.9]);"
-        "print(len(jax.devices()), repr(np.concatenate(out.points).tolist()))"
-    )
+    # One round draws the same streams whatever the layout, so the routes agree
+    # exactly. Over many rounds XLA's per-device programs (other batch shapes,
+    # other vector remainders in log/exp) may round differently and a
+    # Metropolis decision can flip, so a full run is compared by its costs.
+    script = textwrap.dedent("""
+        import sys
+        import jax
+        import numpy as np
+        from shiproute_jax import OptimiserConfig, create_problem
+        from shiproute_jax.route import densify
+        from shiproute_jax.solver import run_batch
+        n = int(sys.argv[1])
+        out = []
+        for rounds, refine in ((1, 0), (4, 4)):
+            config = OptimiserConfig(devices=n, replicas=2, rounds=rounds, refine_rounds=refine, polish=False)
+            p = create_problem([0, 0], [100, 0], wave=[0, 1.2], speed=10, alpha=0.9, comfort_model="beam",
+                               spacing=10, optimiser=config)
+            init = [densify(np.array([p.start, p.end]), 10, p.geometry_object)]
+            res = run_batch(p, init, [0.7, 0.9])
+            out.append([np.concatenate(res.points).tolist(), np.asarray(res.energies).tolist()])
+        print(len(jax.devices()), repr(out))
+    """)
     env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", SHIPROUTE_CACHE="off")
     runs = [subprocess.run([sys.executable, "-c", script, n], capture_output=True, text=True, env=env, cwd=ROOT, check=True)
             for n in ("1", "2")]
     (dev1, one), (dev2, two) = (r.stdout.strip().split(" ", 1) for r in runs)
     assert dev1 == dev2 == "2"
-    np.testing.assert_allclose(np.array(eval(one)), np.array(eval(two)), atol=1e-3)
+    (short1, full1), (short2, full2) = eval(one), eval(two)
+    np.testing.assert_allclose(np.array(short1[0]), np.array(short2[0]), atol=1e-4)
+    np.testing.assert_allclose(np.array(full1[1]), np.array(full2[1]), rtol=2e-3)
