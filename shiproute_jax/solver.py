@@ -337,11 +337,9 @@ def run_batch(problem: Problem, initial: list, alphas, departures=None, seed=0, 
     chains = build_chains(group_points, group_counts, np.float32(spacing), context, model, has_land)
     state = placement.by_group(init_state(group_keys, chains))
     ev = state.chains.evaluation
-    scale = np.asarray(
-        params.alpha.repeat(R) * np.asarray(ev.T)[:, 0]
-        + (1 - params.alpha.repeat(R)) * np.abs(np.asarray(ev.leg_comfort)[:, 0]).sum(-1)
-    )
-    scale = np.maximum(scale, 1e-6 * np.maximum(np.asarray(ev.T[:, 0]), 1e-6))
+    hours = np.asarray(ev.T)[:, 0]
+    scale = params.alpha.repeat(R) * hours + (1 - params.alpha.repeat(R)) * np.abs(np.asarray(ev.leg_comfort)[:, 0]).sum(-1)
+    scale = np.maximum(scale, 1e-6 * np.maximum(hours, 1e-6))
     if has_land:
         # A shortfall of one nm of provable clearance costs as much as ten
         # times a whole route's cost scale per waypoint spacing.
