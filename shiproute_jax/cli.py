@@ -23,6 +23,7 @@ import time
 
 from .errors import ShiprouteError
 from .io.outputs import EXIT_INTERRUPTED, INTERRUPTED_MESSAGE, PendingOutputs, check_output_paths
+from .straightening import loop_note
 
 EXIT_INFEASIBLE = 1
 EXIT_USER_ERROR = 2
@@ -230,6 +231,9 @@ def _summary(args, result) -> None:
         _say(args, f"warning: {note}")
     for note in getattr(result.diagnostics, "convergence_notes", []):
         _say(args, f"note: not converged: {note}")
+    loops = getattr(result.diagnostics, "loops", None)
+    if loops and loops["loops_found"] > loops["loops_removed"]:
+        _say(args, f"note: {loop_note(loops)}")
     for snap in result.snapped:
         _say(args, f"note: {snap['point']} moved {snap['moved_nm']:.3f} nm to open water at {snap['to']}")
     if getattr(args, "verbose", False):

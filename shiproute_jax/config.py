@@ -90,6 +90,14 @@ class OptimiserConfig:
     lattice_nm: float = _setting(
         0.0, "lattice spacing of the corridor search in nm (0: a quarter of the waypoint spacing)", "float", 0.0, 1e6
     )
+    loop_tolerance: float = _setting(
+        1e-3,
+        "relative rise of S accepted to take out the loops (legs doubling back) by which a constant-speed ship "
+        "waits for the weather (0: keep them)",
+        "float",
+        0.0,
+        1.0,
+    )
 
     def __post_init__(self):
         for item in dataclasses.fields(self):

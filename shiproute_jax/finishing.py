@@ -31,6 +31,7 @@ from .kernel.cost import evaluate_route
 from .kernel.land import NM_PER_DEGREE, empty_land
 from .kernel.moves import Context, make_chain, shift_deltas
 from .kernel.route import pad_route
+from .straightening import backtracking_mask
 
 LBFGS_MEMORY = 8
 
@@ -65,7 +66,7 @@ def _shift_deltas(points, count, proposals, params, field, model):
 class _Route:
     """A route being finished: waypoints, their nm frame, the exact cost and its gradient."""
 
-    def __init__(self, problem, route, options):
+    def __init__(self, problem, route, options, keep_loops: bool = True):
         self.problem = problem
         self.model = problem.cost_model()
         self.index = obstacle_index(problem.obstacles) if problem.obstacles else None
@@ -90,6 +91,9 @@ class _Route:
                 jnp.asarray(self.max_leg, jnp.float64),
             )
         self.calls = 0
+        # Without ``keep_loops`` a leg may not start to run against the local
+        # course (``straightening``); those that already do are left free.
+        self.loops_allowed = None if keep_loops else backtracking_mask(route, problem.geometry)
 
     def evaluate(self, route):
         """(objective, S, gradient per nm ``(n, 2)``) of ``route``."""
@@ -111,6 +115,8 @@ class _Route:
             a.shape[:-1]
         )
         bad = (lengths > self.max_leg) | (lengths < self.min_leg)
+        if self.loops_allowed is not None:
+            bad |= backtracking_mask(route, self.problem.geometry) & ~self.loops_allowed
         if self.index is None:
             return bad
         return bad | self.index.legs_blocked(a.reshape(-1, 2), b.reshape(-1, 2)).reshape(a.shape[:-1])
@@ -232,17 +238,25 @@ def _pattern_search(state: _Route, route, passes: int, spacing: float):
 
 
 def tighten(
-    problem, route, lbfgs_iterations: int = 10, pattern_passes: int = 20, rounds: int = 3, **options
+    problem,
+    route,
+    lbfgs_iterations: int = 10,
+    pattern_passes: int = 20,
+    rounds: int = 3,
+    keep_loops: bool = True,
+    **options,
 ) -> np.ndarray:
     """``route`` polished against the exact coast (a feasible route stays feasible; start and end fixed).
 
+    With ``keep_loops=False`` no leg may come to run against the local course
+    (``straightening.backtracking_mask``) that did not at the start.
     ``options`` are ``alpha``, ``departure_offset``, ``member_weights`` as in
     ``Problem.cost_params``.
     """
     route = np.asarray(route, dtype=np.float64)
     if route.shape[0] < 3:
         return route
-    state = _Route(problem, route, options)
+    state = _Route(problem, route, options, keep_loops)
     if state.blocked(route).any():
         return route
     previous = math.inf

@@ -85,11 +85,13 @@ class Diagnostics:
     stage_seconds: dict = dataclass_field(default_factory=dict)
     converged: bool | None = None  # judged by ``assess_convergence`` after a solve (None: not judged)
     convergence_notes: list = dataclass_field(default_factory=list)
+    loops: dict | None = None  # what ``straightening.remove_loops`` found and did (None: not run)
 
     def summary(self) -> dict:
         return {
             "converged": self.converged,
             "convergence_notes": list(self.convergence_notes),
+            "loops": dict(self.loops) if self.loops is not None else None,
             "round_trips": int(self.round_trips),
             "barrier": round(float(self.barrier), 4),
             "final_acceptance": [round(float(a), 3) for a in self.acceptance[-1]] if len(self.acceptance) else [],
@@ -826,6 +828,20 @@ def finish_seeds(problem: Problem, seeds, initial, annealed_routes) -> tuple[lis
     return rows, chosen
 
 
+def straightened(problem: Problem, best: RouteCost) -> tuple[RouteCost, dict]:
+    """``best`` without the loops of a constant-speed ship waiting for the weather, when they are cheap (``straightening``)."""
+    from .finishing import tighten
+    from .straightening import remove_loops
+
+    def polished(route):
+        return evaluate_exact(problem, ruled(problem, tighten(problem, route, keep_loops=False)))
+
+    def exact(route):
+        return evaluate_exact(problem, ruled(problem, route))
+
+    return remove_loops(problem, best, exact, polished, problem.optimiser.loop_tolerance)
+
+
 STILL_FALLING = 2e-3  # relative fall of the best energy over the last rounds that says "not converged"
 FINISH_GAP = 0.02  # relative gain of the exact finish over the annealed best that says the same
 
@@ -887,9 +903,11 @@ def solve(problem: Problem, seed: int | None = None, progress: bool = False) -> 
     started = time.perf_counter()
     family_rows, candidates = finish_seeds(problem, seeds, initial, outcome.candidates)
     stages["finishing"] = time.perf_counter() - started
-    outcome.diagnostics.stage_seconds.update(stages)
     order = sorted(range(len(candidates)), key=lambda i: preference(candidates[i]))
-    best = candidates[order[0]]
+    started = time.perf_counter()
+    best, outcome.diagnostics.loops = straightened(problem, candidates[order[0]])
+    stages["loops"] = time.perf_counter() - started
+    outcome.diagnostics.stage_seconds.update(stages)
     notes_on_convergence = assess_convergence(outcome.diagnostics, order[0], best.S, problem.optimiser.rounds)
     outcome.diagnostics.converged = not notes_on_convergence
     outcome.diagnostics.convergence_notes = notes_on_convergence
