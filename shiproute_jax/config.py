@@ -93,7 +93,7 @@ class OptimiserConfig:
     loop_tolerance: float = _setting(
         1e-3,
         "relative rise of S accepted to take out the loops (legs doubling back) by which a constant-speed ship "
-        "waits for the weather (0: keep them)",
+        "waits for the weather (0: only when that costs nothing)",
         "float",
         0.0,
         1.0,

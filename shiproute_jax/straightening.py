@@ -86,7 +86,13 @@ def remove_loops(problem, best, evaluate, polish, tolerance: float):
     """
     geometry = problem.geometry
     found = len(backtracking_legs(best.route, geometry))
-    report = {"loops_found": found, "loops_removed": 0, "S_with_loops": best.S, "S_without_loops": None}
+    report = {
+        "loops_found": found,
+        "loops_removed": 0,
+        "S_with_loops": best.S,
+        "S_without_loops": None,
+        "tolerance": tolerance,
+    }
     report["at"] = _places(best.route, geometry)
     if not best.feasible or not found:
         return best, report
@@ -122,9 +128,12 @@ def loop_note(report: dict) -> str:
     """One line on the loops a reported route kept, for the command line."""
     left = report["loops_found"] - report["loops_removed"]
     where = ", ".join(f"({x:g}, {y:g})" for x, y in report["at"][:4]) + (" ..." if len(report["at"]) > 4 else "")
-    line = f"the route doubles back {left} time{'s' * (left != 1)} (at {where}): a constant-speed ship waits for the weather so"
+    line = f"the route doubles back {left} time{'s' * (left != 1)} (at {where}), a constant-speed ship's way of waiting"
     without = report.get("S_without_loops")
     if without is None:
-        return line + "; no clear route without them was found"
+        return line + " for the weather; no route clear of land was found without these loops"
     rise = 100.0 * (without - report["S_with_loops"]) / max(abs(report["S_with_loops"]), 1e-12)
-    return line + f"; without them S is {without:.4f} ({rise:+.2f} %), taken when optimiser.loop_tolerance allows it"
+    return (
+        line + f" for the weather; without these loops S would be {without:.4f} ({rise:+.2f} %), "
+        f"more than optimiser.loop_tolerance = {report['tolerance']:g} allows"
+    )

@@ -89,7 +89,7 @@ def test_a_loop_worth_more_than_the_tolerance_stays_and_its_price_is_reported(be
     assert out is looped and report["loops_removed"] == 0
     assert report["S_without_loops"] == pytest.approx(looped.S * 1.02)
     note = loop_note(report)
-    assert "doubles back 1 time " in note and "+2.00 %" in note and "optimiser.loop_tolerance" in note
+    assert "doubles back 1 time " in note and "+2.00 %" in note and "optimiser.loop_tolerance = 0.01" in note
 
 
 def test_a_loop_that_cannot_be_dropped_clear_of_land_is_kept(beam_problem):
@@ -103,7 +103,7 @@ def test_a_loop_that_cannot_be_dropped_clear_of_land_is_kept(beam_problem):
 
     out, report = remove_loops(beam_problem, looped, blocked, _polished(beam_problem), 1.0)
     assert out is looped and report["loops_removed"] == 0 and report["S_without_loops"] is None
-    assert "no clear route without them" in loop_note(report)
+    assert "no route clear of land was found without these loops" in loop_note(report)
 
 
 def test_the_constrained_polish_creates_no_new_loop(beam_problem):
