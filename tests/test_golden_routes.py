@@ -1,0 +1,34 @@
+"""Behaviour unchanged: the same seeds give the same routes as when ``tests/data/golden_routes.json`` was written.
+
+Three small scenarios (tests/builders.py, ``GOLDEN_SCENARIOS``): beam comfort
+in a uniform sea (the closed-form case), an island with a sheltered side
+(corridor and family seeds, the exact-coast finish), and a time-dependent
+field with wind. A refactor must leave their routes, S, T and C equal to
+1e-6. A change that is meant to alter what the solver finds regenerates the
+file with ``python scripts/make_golden_routes.py`` and says in its commit
+message why the routes changed.
+"""
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+from builders import GOLDEN_SCENARIOS, golden_record
+
+GOLDEN = json.loads((pathlib.Path(__file__).parent / "data" / "golden_routes.json").read_text(encoding="utf-8"))
+
+
+@pytest.mark.parametrize("name", sorted(GOLDEN_SCENARIOS))
+def test_same_seed_gives_the_golden_route(name):
+    expected = GOLDEN[name]
+    got = golden_record(name)
+    assert got["seed"] == expected["seed"]
+    assert len(got["route"]) == len(expected["route"])
+    np.testing.assert_allclose(got["route"], expected["route"], rtol=0, atol=1e-6)
+    for key in ("S", "T", "C"):
+        assert got[key] == pytest.approx(expected[key], rel=1e-6, abs=1e-9), key
+
+
+def test_every_golden_scenario_has_a_record():
+    assert set(GOLDEN) == set(GOLDEN_SCENARIOS)
