@@ -403,41 +403,54 @@ def plot_convergence(diagnostics, ax=None):
     neighbouring level pair (solid) and the move acceptance of each level
     (dashed), coloured from the coldest level (blue) to the hottest (red).
     """
-    import matplotlib
-    from matplotlib.lines import Line2D
     from matplotlib.ticker import MaxNLocator
 
     fig, top, bottom = _two_axes(ax)
-    best = _matrix(diagnostics.best_energy)
-    if best.size:
-        rounds = np.arange(best.shape[0])
-        many = best.shape[1] > 8
-        refine = getattr(diagnostics, "refine_energy", None)
-        refine = _matrix(refine) if refine is not None else np.zeros((0, best.shape[1]))
-        for p in range(best.shape[1]):
-            (line,) = top.plot(
-                rounds,
-                best[:, p],
-                linewidth=1.0 if many else 1.5,
-                alpha=0.7 if many else 1.0,
-                label=None if many else f"problem {p}",
-            )
-            if refine.size:
-                # The refinement restarts from the best routes split to 2 L_d (legs held there).
-                top.plot(
-                    rounds[-1] + np.arange(refine.shape[0]),
-                    refine[:, p],
-                    linestyle="--",
-                    color=line.get_color(),
-                    linewidth=1.0,
-                    alpha=line.get_alpha(),
-                )
-        top.legend(fontsize=7, loc="upper right") if not many else None
+    _plot_best_energy(top, diagnostics)
     top.xaxis.set_major_locator(MaxNLocator(integer=True))
     bottom.xaxis.set_major_locator(MaxNLocator(integer=True))
     top.set_ylabel("best kernel energy\n(S + land penalty; dashed: refinement)", fontsize=8)
     top.set_title("convergence", fontsize=10)
     top.grid(alpha=0.3)
+    _plot_acceptance(bottom, diagnostics)
+    return fig
+
+
+def _plot_best_energy(ax, diagnostics) -> None:
+    """Best kernel energy per problem by round on ``ax``; the refinement phase dashed after the main phase."""
+    best = _matrix(diagnostics.best_energy)
+    if not best.size:
+        return
+    rounds = np.arange(best.shape[0])
+    many = best.shape[1] > 8
+    refine = getattr(diagnostics, "refine_energy", None)
+    refine = _matrix(refine) if refine is not None else np.zeros((0, best.shape[1]))
+    for p in range(best.shape[1]):
+        (line,) = ax.plot(
+            rounds,
+            best[:, p],
+            linewidth=1.0 if many else 1.5,
+            alpha=0.7 if many else 1.0,
+            label=None if many else f"problem {p}",
+        )
+        if refine.size:
+            # The refinement restarts from the best routes split to 2 L_d (legs held there).
+            ax.plot(
+                rounds[-1] + np.arange(refine.shape[0]),
+                refine[:, p],
+                linestyle="--",
+                color=line.get_color(),
+                linewidth=1.0,
+                alpha=line.get_alpha(),
+            )
+    if not many:
+        ax.legend(fontsize=7, loc="upper right")
+
+
+def _plot_acceptance(ax, diagnostics) -> None:
+    """Swap acceptance per level pair (solid) and move acceptance per level (dashed) by round, cold blue to hot red."""
+    import matplotlib
+    from matplotlib.lines import Line2D
 
     acceptance = _matrix(diagnostics.acceptance)
     swaps = _matrix(diagnostics.swap_acceptance)
@@ -447,16 +460,16 @@ def plot_convergence(diagnostics, ax=None):
     if swaps.size:
         rounds = np.arange(1, swaps.shape[0] + 1)
         for k in range(swaps.shape[1]):
-            bottom.plot(rounds, swaps[:, k], color=colour(k + 0.5), linewidth=1.3)
+            ax.plot(rounds, swaps[:, k], color=colour(k + 0.5), linewidth=1.3)
     if acceptance.size:
         rounds = np.arange(1, acceptance.shape[0] + 1)
         for k in range(acceptance.shape[1]):
-            bottom.plot(rounds, acceptance[:, k], color=colour(k), linewidth=1.0, linestyle="--")
-    bottom.set_ylim(-0.02, 1.02)
-    bottom.set_xlabel("round")
-    bottom.set_ylabel("acceptance")
-    bottom.grid(alpha=0.3)
-    bottom.legend(
+            ax.plot(rounds, acceptance[:, k], color=colour(k), linewidth=1.0, linestyle="--")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("round")
+    ax.set_ylabel("acceptance")
+    ax.grid(alpha=0.3)
+    ax.legend(
         handles=[
             Line2D([], [], color="0.3", linewidth=1.3, label="swap, level pair k/k+1"),
             Line2D([], [], color="0.3", linewidth=1.0, linestyle="--", label="move, level k"),
@@ -467,7 +480,6 @@ def plot_convergence(diagnostics, ax=None):
         loc="best",
         ncol=2,
     )
-    return fig
 
 
 def plot_ladder(diagnostics, ax=None):

@@ -232,6 +232,45 @@ def create_problem(
     from .io import scenario as rules
 
     where = "create_problem"
+    checked, clearance, snap = _checked_arguments(
+        where, geometry, start, end, speed, alpha, spacing, capacity, samples_per_leg, comfort_model, clearance, snap
+    )
+    departure = rules.to_datetime64(departure, where)
+    grid, offset, member_values = _api_field(field, wave, wind, checked["geometry"], departure, where)
+    problem = Problem(
+        **checked,
+        Zw=np.eye(2) if Zw is None else np.array(rules._matrix(Zw, where, "Zw")),
+        Zv=np.zeros((2, 2)) if Zv is None else np.array(rules._matrix(Zv, where, "Zv")),
+        field=grid,
+        departure_offset_hours=float(offset),
+        departure=departure,
+        optimiser=_optimiser_config(optimiser, where),
+        member_values=member_values,
+    )
+    problem = _chosen_ensemble(_on_one_turn(problem), ensemble, member_weights)
+    problem = _with_obstacles(problem, obstacles, clearance, snap)
+    check_memory(problem)
+    return problem
+
+
+def _with_obstacles(problem: Problem, obstacles, clearance: float, snap: bool) -> Problem:
+    """The problem with ``obstacles`` (shapely polygons or a GeoJSON path) grown and attached; unchanged for None."""
+    if obstacles is None:
+        return problem
+    from .geography.obstacles import attach_obstacles
+
+    return attach_obstacles(problem, obstacles, clearance=clearance, snap=snap)
+
+
+def _checked_arguments(
+    where, geometry, start, end, speed, alpha, spacing, capacity, samples_per_leg, comfort_model, clearance, snap
+):
+    """``create_problem``'s plain arguments checked as the scenario's keys are, in the order of its signature.
+
+    Returns the :class:`Problem` fields they give (a dict), the clearance and ``snap``.
+    """
+    from .io import scenario as rules
+
     geometry = rules._choice(geometry, rules.GEOMETRIES, where, "geometry")
     start = np.asarray(rules._point(start, geometry, where, "start"), dtype=np.float64)
     end = np.asarray(rules._point(end, geometry, where, "end"), dtype=np.float64)
@@ -243,33 +282,18 @@ def create_problem(
         clearance, where, "clearance", "a number of nm in [0, 1000]", low=0.0, high=rules.MAX_CLEARANCE_NM
     )
     snap = rules._boolean(snap, where, "snap")
-    departure = rules.to_datetime64(departure, where)
-    grid, offset, member_values = _api_field(field, wave, wind, geometry, departure, where)
-    problem = Problem(
-        geometry=geometry,
-        start=start,
-        end=end,
-        speed=speed,
-        alpha=alpha,
-        comfort_model=comfort_model,
-        Zw=np.eye(2) if Zw is None else np.array(rules._matrix(Zw, where, "Zw")),
-        Zv=np.zeros((2, 2)) if Zv is None else np.array(rules._matrix(Zv, where, "Zv")),
-        field=grid,
-        departure_offset_hours=float(offset),
-        departure=departure,
-        spacing=float(spacing),
-        capacity=capacity,
-        samples_per_leg=samples_per_leg,
-        optimiser=_optimiser_config(optimiser, where),
-        member_values=member_values,
-    )
-    problem = _chosen_ensemble(_on_one_turn(problem), ensemble, member_weights)
-    if obstacles is not None:
-        from .geography.obstacles import attach_obstacles
-
-        problem = attach_obstacles(problem, obstacles, clearance=clearance, snap=snap)
-    check_memory(problem)
-    return problem
+    checked = {
+        "geometry": geometry,
+        "start": start,
+        "end": end,
+        "speed": speed,
+        "alpha": alpha,
+        "comfort_model": comfort_model,
+        "spacing": float(spacing),
+        "capacity": capacity,
+        "samples_per_leg": samples_per_leg,
+    }
+    return checked, clearance, snap
 
 
 def _checked_numbers(start, end, geometry, speed, alpha, spacing, capacity, samples_per_leg, where: str):

@@ -193,15 +193,30 @@ def load_gshhs_box(
     lon_min, lon_max, lat_min, lat_max = map(float, (lon_min, lon_max, lat_min, lat_max))
     if not (lon_min < lon_max and lat_min < lat_max):
         raise ShiprouteError(f"empty coastline box lon {lon_min}..{lon_max}, lat {lat_min}..{lat_max}")
-    points, t = _gshhs_h()
-    wanted_levels = _LAND_LEVELS + ((2, 3, 4) if lakes else ())
+    levels = _LAND_LEVELS + ((2, 3, 4) if lakes else ())
+    by_level = _clipped_by_level((lon_min, lon_max, lat_min, lat_max), levels, min_area_km2)
+    land = by_level.get(1, []) + by_level.get(5, [])
+    if lakes and (by_level.get(2) or by_level.get(3)):
+        land_geom = shapely.difference(shapely.union_all(land), shapely.union_all(by_level.get(2, [])))
+        islands = shapely.difference(shapely.union_all(by_level.get(3, [])), shapely.union_all(by_level.get(4, [])))
+        land = _polygon_parts(shapely.union(land_geom, islands))
+    return _kept_parts(land, min_area_km2, simplify_deg)
 
+
+def _clipped_by_level(lonlat_box, levels, min_area_km2: float) -> dict[int, list[Polygon]]:
+    """GSHHS-h polygons of ``levels`` that meet ``lonlat_box = (lon_min, lon_max, lat_min, lat_max)``, clipped to it.
+
+    Keyed by GSHHS level. Polygons are shifted by -360, 0 or +360 degrees so
+    that they land inside a box beyond -180..180.
+    """
+    lon_min, lon_max, lat_min, lat_max = lonlat_box
+    points, t = _gshhs_h()
     by_level: dict[int, list[Polygon]] = {}
     for shift in (-360.0, 0.0, 360.0):
         if lon_max <= -180.0 + shift or lon_min >= 180.0 + shift:
             continue
         hit = (
-            np.isin(t["level"], wanted_levels)
+            np.isin(t["level"], levels)
             & (t["south"] < lat_max)
             & (t["north"] > lat_min)
             & (t["west"] + shift < lon_max)
@@ -220,13 +235,11 @@ def load_gshhs_box(
             # Eurasia's 140,000 points.
             clipped = shapely.clip_by_rect(Polygon(xy), lon_min, lat_min, lon_max, lat_max)
             by_level.setdefault(int(t["level"][i]), []).extend(_valid_parts(clipped))
+    return by_level
 
-    land = by_level.get(1, []) + by_level.get(5, [])
-    if lakes and (by_level.get(2) or by_level.get(3)):
-        land_geom = shapely.difference(shapely.union_all(land), shapely.union_all(by_level.get(2, [])))
-        islands = shapely.difference(shapely.union_all(by_level.get(3, [])), shapely.union_all(by_level.get(4, [])))
-        land = _polygon_parts(shapely.union(land_geom, islands))
 
+def _kept_parts(land, min_area_km2: float, simplify_deg: float | None) -> list[Polygon]:
+    """The pieces of ``land`` of at least ``min_area_km2``, simplified if asked, largest first."""
     out: list[Polygon] = []
     for part in land:
         if area_km2(part) < min_area_km2:

@@ -367,26 +367,10 @@ def route_gpx(result, problem=None, name: str | None = None) -> str:
     docstring) and the ``<desc>`` says so.
     """
     geometry = _geometry_name(problem)
-    route = _route(result)
-    latlon = _gpx_positions(route, geometry)
-    departure = _departure(problem)
-    etas = eta_iso(departure, result.eta_hours)
-    cost = _cost(result)
-
-    def fmt(value):
-        return "nan" if value is None else f"{value:.6g}"
-
-    summary = (
-        f"shiproute_jax optimal route: S = {fmt(cost.get('S'))}, T = {fmt(cost.get('T'))} h, "
-        f"C = {fmt(cost.get('C'))}, length = {fmt(cost.get('length_nm'))} nm, alpha = {fmt(_finite(result.alpha))}, "
-        f"feasible = {str(bool(result.feasible)).lower()}, seed = {int(result.seed)}, family = {result.best_family}"
-    )
-    description = f"{summary}; {PLANE_MAPPING_NOTE}" if geometry == "plane" else summary
-    source = getattr(problem, "source", "<python>")
-    title = name or (
-        "shiproute_jax route" + ("" if source in (None, "", "<python>") else f" ({pathlib.Path(source).name})")
-    )
-
+    latlon = _gpx_positions(_route(result), geometry)
+    etas = eta_iso(_departure(problem), result.eta_hours)
+    title = name or _gpx_title(getattr(problem, "source", "<python>"))
+    description = _gpx_description(result, geometry)
     ET.register_namespace("", GPX_NAMESPACE)
     ET.register_namespace("xsi", "http://www.w3.org/2001/XMLSchema-instance")
     root = ET.Element(
@@ -398,6 +382,33 @@ def route_gpx(result, problem=None, name: str | None = None) -> str:
         },
     )
     # Element order follows the GPX 1.1 schema (metadataType, rteType, wptType).
+    _gpx_metadata(root, title, description, latlon, etas)
+    _gpx_route_points(root, title, description, latlon, etas)
+    ET.indent(root, space="  ")
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _gpx_title(source) -> str:
+    return "shiproute_jax route" + ("" if source in (None, "", "<python>") else f" ({pathlib.Path(source).name})")
+
+
+def _gpx_description(result, geometry: str) -> str:
+    """One line of the route's cost, alpha, feasibility, seed and family (and the plane's mapping to degrees)."""
+    cost = _cost(result)
+
+    def fmt(value):
+        return "nan" if value is None else f"{value:.6g}"
+
+    summary = (
+        f"shiproute_jax optimal route: S = {fmt(cost.get('S'))}, T = {fmt(cost.get('T'))} h, "
+        f"C = {fmt(cost.get('C'))}, length = {fmt(cost.get('length_nm'))} nm, alpha = {fmt(_finite(result.alpha))}, "
+        f"feasible = {str(bool(result.feasible)).lower()}, seed = {int(result.seed)}, family = {result.best_family}"
+    )
+    return f"{summary}; {PLANE_MAPPING_NOTE}" if geometry == "plane" else summary
+
+
+def _gpx_metadata(root, title: str, description: str, latlon, etas) -> None:
+    """``<metadata>``: name, description, departure time, bounds."""
     metadata = _sub(root, "metadata")
     _sub(metadata, "name", title)
     _sub(metadata, "desc", description)
@@ -413,6 +424,10 @@ def route_gpx(result, problem=None, name: str | None = None) -> str:
         maxlat=f"{lat_max:.9f}",
         maxlon=f"{lon_max:.9f}",
     )
+
+
+def _gpx_route_points(root, title: str, description: str, latlon, etas) -> None:
+    """``<rte>``: its name, description and source, then one named ``<rtept>`` per waypoint, timed when known."""
     rte = _sub(root, "rte")
     _sub(rte, "name", title)
     _sub(rte, "desc", description)
@@ -422,8 +437,6 @@ def route_gpx(result, problem=None, name: str | None = None) -> str:
         if etas is not None and i < len(etas) and etas[i] is not None:
             _sub(point, "time", etas[i])
         _sub(point, "name", f"WP{i:03d}")
-    ET.indent(root, space="  ")
-    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
 def write_gpx(path, result, problem=None, name: str | None = None) -> pathlib.Path:
