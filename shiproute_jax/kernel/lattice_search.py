@@ -96,31 +96,41 @@ def lattice_search(
     parent = jnp.full((N,), -1, jnp.int32)
     settled = jnp.zeros((N,), bool)
 
-    def open_cost(cost, settled):
-        return jnp.where(settled, jnp.inf, cost)
-
     def keep_going(state):
         cost, _, _, settled = state
-        return jnp.isfinite(jnp.min(open_cost(cost, settled))) & ~settled[target]
+        return jnp.isfinite(jnp.min(_open_cost(cost, settled))) & ~settled[target]
 
     def settle(state):
-        cost, hours, parent, settled = state
-        negative, nodes = jax.lax.top_k(-open_cost(cost, settled), batch)
-        take = jnp.isfinite(negative) & (-negative <= -negative[0] + min_edge_cost)
-        settled = settled.at[jnp.where(take, nodes, N)].set(True, mode="drop")
-        edge, edge_hours = edge_costs_many(edges, neighbours, nodes, hours[nodes], params, field, model)
-        heads = neighbours[nodes]  # (B, E)
-        head = jnp.maximum(heads, 0)
-        candidate = cost[nodes][:, None] + edge * (1.0 + node_penalty[nodes])[:, None]
-        usable = take[:, None] & (heads >= 0) & ~settled[head] & jnp.isfinite(candidate)
-        slot = jnp.where(usable, heads, N).ravel()
-        candidate = jnp.where(usable, candidate, jnp.inf).ravel()
-        best = cost.at[slot].min(candidate, mode="drop")
-        wins = usable.ravel() & (candidate < cost[head.ravel()]) & (candidate == best[jnp.minimum(slot, N - 1)])
-        slot = jnp.where(wins, slot, N)
-        hours = hours.at[slot].set((hours[nodes][:, None] + edge_hours).ravel(), mode="drop")
-        parent = parent.at[slot].set(jnp.repeat(nodes, heads.shape[1]), mode="drop")
-        return best, hours, parent, settled
+        return _settle_batch(state, edges, neighbours, node_penalty, min_edge_cost, params, field, model, batch)
 
     cost, hours, parent, _ = jax.lax.while_loop(keep_going, settle, (cost, hours, parent, settled))
     return SearchLabels(cost, hours, parent)
+
+
+def _open_cost(cost, settled):
+    return jnp.where(settled, jnp.inf, cost)
+
+
+def _settle_batch(state, edges, neighbours, node_penalty, min_edge_cost, params, field, model, batch: int):
+    """One iteration of :func:`lattice_search`: settle up to ``batch`` nodes and relax the edges out of them.
+
+    ``state`` is ``(cost, hours, parent, settled)``, each ``(N,)``.
+    """
+    cost, hours, parent, settled = state
+    N = neighbours.shape[0]
+    negative, nodes = jax.lax.top_k(-_open_cost(cost, settled), batch)
+    take = jnp.isfinite(negative) & (-negative <= -negative[0] + min_edge_cost)
+    settled = settled.at[jnp.where(take, nodes, N)].set(True, mode="drop")
+    edge, edge_hours = edge_costs_many(edges, neighbours, nodes, hours[nodes], params, field, model)
+    heads = neighbours[nodes]  # (B, E)
+    head = jnp.maximum(heads, 0)
+    candidate = cost[nodes][:, None] + edge * (1.0 + node_penalty[nodes])[:, None]
+    usable = take[:, None] & (heads >= 0) & ~settled[head] & jnp.isfinite(candidate)
+    slot = jnp.where(usable, heads, N).ravel()
+    candidate = jnp.where(usable, candidate, jnp.inf).ravel()
+    best = cost.at[slot].min(candidate, mode="drop")
+    wins = usable.ravel() & (candidate < cost[head.ravel()]) & (candidate == best[jnp.minimum(slot, N - 1)])
+    slot = jnp.where(wins, slot, N)
+    hours = hours.at[slot].set((hours[nodes][:, None] + edge_hours).ravel(), mode="drop")
+    parent = parent.at[slot].set(jnp.repeat(nodes, heads.shape[1]), mode="drop")
+    return best, hours, parent, settled
