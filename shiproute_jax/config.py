@@ -23,6 +23,7 @@ from .errors import ShiprouteError
 MOVES = ("sweep", "single")
 MAX_SEED = 2**32 - 1
 MAX_COUNT = 2**31 - 1
+ROUNDS_CAP = 100_000  # the most rounds, steps or iterations any setting may ask for
 
 
 def _setting(default, doc: str, kind: str, low=None, high=None, low_open=False, choices=None):
@@ -32,6 +33,26 @@ def _setting(default, doc: str, kind: str, low=None, high=None, low_open=False, 
     )
 
 
+def _integer(default: int, doc: str, low: int, high: int):
+    """An integer setting in ``[low, high]``."""
+    return _setting(default, doc, "int", low, high)
+
+
+def _real(default: float, doc: str, low: float, high: float, low_open: bool = False):
+    """A finite number in ``[low, high]`` (``(low, high]`` when ``low_open``)."""
+    return _setting(default, doc, "float", low, high, low_open)
+
+
+def _flag(default: bool, doc: str):
+    """A setting that is true or false."""
+    return _setting(default, doc, "bool")
+
+
+def _one_of(default: str, doc: str, choices: tuple):
+    """A setting that is one of ``choices``."""
+    return _setting(default, doc, "choice", choices=choices)
+
+
 @dataclass(frozen=True)
 class OptimiserConfig:
     """Optimiser settings (scenario table ``[optimiser]``); every one has a default.
@@ -39,56 +60,46 @@ class OptimiserConfig:
     See :data:`SETTINGS` (and ``docs/scenario.md``) for what each one does.
     """
 
-    seed: int = _setting(0, "seed of every random stream (an integer in [0, 2^32))", "int", 0, MAX_SEED)
-    temperatures: int = _setting(8, "temperature levels of each problem's ladder", "int", 1, 64)
-    replicas: int = _setting(1, "independent ladders per problem (initial route x alpha x departure ...)", "int", 1, 64)
-    rounds: int = _setting(
-        12, "rounds of the main phase (the ladder and step sizes adapt between rounds)", "int", 1, 100_000
+    seed: int = _integer(0, "seed of every random stream (an integer in [0, 2^32))", 0, MAX_SEED)
+    temperatures: int = _integer(8, "temperature levels of each problem's ladder", 1, 64)
+    replicas: int = _integer(1, "independent ladders per problem (initial route x alpha x departure ...)", 1, 64)
+    rounds: int = _integer(
+        12, "rounds of the main phase (the ladder and step sizes adapt between rounds)", 1, ROUNDS_CAP
     )
-    steps_per_round: int = _setting(
-        30, "compiled steps per round (each: a sweep of every waypoint, a bump, a swap)", "int", 1, 100_000
+    steps_per_round: int = _integer(
+        30, "compiled steps per round (each: a sweep of every waypoint, a bump, a swap)", 1, ROUNDS_CAP
     )
-    polish: bool = _setting(
+    polish: bool = _flag(
         True,
         "studies and sweeps: finish each problem's best route with an L-BFGS polish "
         "(solve finishes against the exact coast instead)",
-        "bool",
     )
-    polish_steps: int = _setting(60, "L-BFGS iterations of the polish", "int", 0, 100_000)
-    move: str = _setting(
-        "sweep",
-        '"sweep": red-black shifts of every waypoint (fast); "single": the paper\'s one-waypoint move',
-        "choice",
-        choices=MOVES,
+    polish_steps: int = _integer(60, "L-BFGS iterations of the polish", 0, ROUNDS_CAP)
+    move: str = _one_of(
+        "sweep", '"sweep": red-black shifts of every waypoint (fast); "single": the paper\'s one-waypoint move', MOVES
     )
-    guided_fraction: float = _setting(
-        0.3, "share of shifts along +-z, the paper's theorem direction", "float", 0.0, 1.0
+    guided_fraction: float = _real(0.3, "share of shifts along +-z, the paper's theorem direction", 0.0, 1.0)
+    bump_fraction: float = _real(1.0, "probability that a step also tries a smooth bump of many waypoints", 0.0, 1.0)
+    cooling: float = _real(
+        0.85, "factor applied to the whole ladder after each round (1: plain tempering)", 0.0, 1.0, low_open=True
     )
-    bump_fraction: float = _setting(
-        1.0, "probability that a step also tries a smooth bump of many waypoints", "float", 0.0, 1.0
+    t_hot: float = _real(3e-2, "hottest temperature, relative to the problem's cost scale", 0.0, 1e6, low_open=True)
+    t_cold: float = _real(
+        1e-5, "coldest temperature, relative to the problem's cost scale (at most t_hot)", 0.0, 1e6, low_open=True
     )
-    cooling: float = _setting(
-        0.85, "factor applied to the whole ladder after each round (1: plain tempering)", "float", 0.0, 1.0, True
+    adapt_ladder: bool = _flag(True, "re-space the ladder between rounds for even swap rejection")
+    adapt_waypoints: bool = _flag(True, "apply the paper's split/merge rule during annealing")
+    devices: int = _integer(1, "devices to spread the batch over (host CPU devices or GPUs)", 1, 4096)
+    patience: int = _integer(
+        5, "stop once no problem improved (1e-7 relative) for this many rounds (0: never)", 0, ROUNDS_CAP
     )
-    t_hot: float = _setting(3e-2, "hottest temperature, relative to the problem's cost scale", "float", 0.0, 1e6, True)
-    t_cold: float = _setting(
-        1e-5, "coldest temperature, relative to the problem's cost scale (at most t_hot)", "float", 0.0, 1e6, True
+    refine_rounds: int = _integer(4, "rounds of the final phase with every leg held to 2 L_d", 0, ROUNDS_CAP)
+    corridors: int = _integer(4, "diverse corridors from the lattice search that seed the batch (0: none)", 0, 64)
+    bypass_families: int = _integer(
+        2, "island-bypass families (the paper's 2^n initial routes) that also seed it", 0, 1024
     )
-    adapt_ladder: bool = _setting(True, "re-space the ladder between rounds for even swap rejection", "bool")
-    adapt_waypoints: bool = _setting(True, "apply the paper's split/merge rule during annealing", "bool")
-    devices: int = _setting(1, "devices to spread the batch over (host CPU devices or GPUs)", "int", 1, 4096)
-    patience: int = _setting(
-        5, "stop once no problem improved (1e-7 relative) for this many rounds (0: never)", "int", 0, 100_000
-    )
-    refine_rounds: int = _setting(4, "rounds of the final phase with every leg held to 2 L_d", "int", 0, 100_000)
-    corridors: int = _setting(
-        4, "diverse corridors from the lattice search that seed the batch (0: none)", "int", 0, 64
-    )
-    bypass_families: int = _setting(
-        2, "island-bypass families (the paper's 2^n initial routes) that also seed it", "int", 0, 1024
-    )
-    lattice_nm: float = _setting(
-        0.0, "lattice spacing of the corridor search in nm (0: a quarter of the waypoint spacing)", "float", 0.0, 1e6
+    lattice_nm: float = _real(
+        0.0, "lattice spacing of the corridor search in nm (0: a quarter of the waypoint spacing)", 0.0, 1e6
     )
 
     def __post_init__(self):

@@ -284,6 +284,24 @@ class _Layout(NamedTuple):
     sizes: dict
 
 
+def _timed_layout(dataset: xr.Dataset, x_axis, y_axis, names, departure, origin: str, members: bool):
+    """How variables ``names`` are laid out, and their time axis: ``(layout, hours, reference, offset)``.
+
+    ``members``: whether a member (or number) dimension is looked for; see
+    :func:`_time_axis` for the hours, the reference time and the departure offset.
+    """
+    time_coordinate = _time_coordinate(dataset, {d for n in names for d in dataset[n].dims})
+    hours, reference, offset = _time_axis(time_coordinate, departure, origin)
+    layout = _Layout(
+        x=x_axis,
+        y=y_axis,
+        time_dim=None if time_coordinate is None else time_coordinate.dims[0],
+        member_dim=_member_dim(dataset, names) if members else None,
+        sizes=dict(dataset.sizes),
+    )
+    return layout, hours, reference, offset
+
+
 def _member_dim(dataset: xr.Dataset, names) -> str | None:
     dims = {d for n in names for d in dataset[n].dims}
     for name in MEMBER_NAMES:
@@ -466,16 +484,7 @@ def _from_dataset(dataset: xr.Dataset, geometry: str, departure, origin: str) ->
     x_axis, y_axis = _spatial_axes(dataset, geometry, origin)
     waves, wind = _channel_names(dataset, origin)
     names = list(waves) + (list(wind) if wind else [])
-    dims = {d for n in names for d in dataset[n].dims}
-    time_coordinate = _time_coordinate(dataset, dims)
-    hours, reference, offset = _time_axis(time_coordinate, departure, origin)
-    layout = _Layout(
-        x=x_axis,
-        y=y_axis,
-        time_dim=None if time_coordinate is None else time_coordinate.dims[0],
-        member_dim=_member_dim(dataset, names),
-        sizes=dict(dataset.sizes),
-    )
+    layout, hours, reference, offset = _timed_layout(dataset, x_axis, y_axis, names, departure, origin, members=True)
     channels = _wave_components(dataset, waves, layout, origin)
     if wind:
         channels += [_arranged(dataset, name, layout, origin) for name in wind]
@@ -530,16 +539,7 @@ def _currents_from_dataset(dataset: xr.Dataset, geometry: str, departure, origin
         raise _fail(origin, f"no current variables: expected {names}; found variables: {listed}")
     names, to_knots = found
     x_axis, y_axis = _spatial_axes(dataset, geometry, origin)
-    dims = {d for n in names for d in dataset[n].dims}
-    time_coordinate = _time_coordinate(dataset, dims)
-    hours, _, offset = _time_axis(time_coordinate, departure, origin)
-    layout = _Layout(
-        x=x_axis,
-        y=y_axis,
-        time_dim=None if time_coordinate is None else time_coordinate.dims[0],
-        member_dim=None,
-        sizes=dict(dataset.sizes),
-    )
+    layout, hours, _, offset = _timed_layout(dataset, x_axis, y_axis, names, departure, origin, members=False)
     east, north = (_arranged(dataset, name, layout, origin) * to_knots for name in names)
     unit_note = "" if to_knots == 1.0 else f" (from m/s at {KNOTS_PER_MS} kn per m/s)"
     _check_limit(
