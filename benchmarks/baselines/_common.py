@@ -1,5 +1,7 @@
 """Shared machinery of the baseline optimisers: a budgeted, counting cost
-evaluator and the "offsets normal to the straight line" parametrisation."""
+evaluator, the "offsets normal to the straight line" parametrisation, and
+:func:`offset_baseline`, which gives each optimiser over those offsets the
+signature every baseline shares."""
 
 from __future__ import annotations
 
@@ -153,3 +155,35 @@ def run_offsets(problem, n_waypoints, max_evaluations, time_limit_s, target_S, b
     if ev.stop_reason is None:
         ev.should_stop()
     return ev.result(fallback_route=param.base)
+
+
+def offset_baseline(make_body):
+    """A baseline over the offsets of :class:`OffsetParametrisation`, from the optimiser's own part.
+
+    ``make_body(seed, **options)`` returns ``body(param, objective, ev)``,
+    which runs the optimiser (see :func:`run_offsets`). The baseline made has
+    the signature every baseline shares (see ``benchmarks/baselines/__init__.py``)::
+
+        f(problem, n_waypoints=20, seed=0, max_evaluations=20000, time_limit_s=None, target_S=None,
+          *, bound_fraction=0.5, **options)
+
+    where ``bound_fraction * L`` bounds every offset and ``options`` go to ``make_body``.
+    """
+
+    def baseline(
+        problem: ReferenceProblem,
+        n_waypoints: int = 20,
+        seed: int = 0,
+        max_evaluations: int | None = 20000,
+        time_limit_s: float | None = None,
+        target_S: float | None = None,
+        *,
+        bound_fraction: float = 0.5,
+        **options,
+    ) -> dict:
+        body = make_body(seed, **options)
+        return run_offsets(problem, n_waypoints, max_evaluations, time_limit_s, target_S, bound_fraction, body)
+
+    baseline.__name__, baseline.__qualname__ = make_body.__name__, make_body.__qualname__
+    baseline.__doc__, baseline.__module__ = make_body.__doc__, make_body.__module__
+    return baseline

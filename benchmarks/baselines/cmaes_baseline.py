@@ -8,24 +8,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import run_offsets
-from .reference_cost import ReferenceProblem
+from ._common import offset_baseline
 
 __all__ = ["cmaes_baseline", "solve"]
 
 
-def cmaes_baseline(
-    problem: ReferenceProblem,
-    n_waypoints: int = 20,
-    seed: int = 0,
-    max_evaluations: int | None = 20000,
-    time_limit_s: float | None = None,
-    target_S: float | None = None,
-    *,
-    bound_fraction: float = 0.5,
-    sigma_fraction: float = 0.05,
-    population_size: int | None = None,
-) -> dict:
+@offset_baseline
+def cmaes_baseline(seed: int, *, sigma_fraction: float = 0.05, population_size: int | None = None):
+    """IPOP-CMA-ES: initial step ``sigma_fraction * L``, population ``population_size`` (None: the package's)."""
     from cmaes import CMA
 
     def body(param, objective, ev):
@@ -49,7 +39,7 @@ def cmaes_baseline(
                 opt.tell(sols)
             restart += 1
 
-    return run_offsets(problem, n_waypoints, max_evaluations, time_limit_s, target_S, bound_fraction, body)
+    return body
 
 
 solve = cmaes_baseline

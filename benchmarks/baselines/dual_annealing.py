@@ -7,23 +7,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import run_offsets
-from .reference_cost import ReferenceProblem
+from ._common import offset_baseline
 
 __all__ = ["dual_annealing_baseline", "solve"]
 
 
-def dual_annealing_baseline(
-    problem: ReferenceProblem,
-    n_waypoints: int = 20,
-    seed: int = 0,
-    max_evaluations: int | None = 20000,
-    time_limit_s: float | None = None,
-    target_S: float | None = None,
-    *,
-    bound_fraction: float = 0.5,
-    no_local_search: bool = False,
-) -> dict:
+@offset_baseline
+def dual_annealing_baseline(seed: int, *, no_local_search: bool = False):
+    """scipy's dual annealing from the straight line; ``no_local_search`` as in scipy."""
     from scipy.optimize import dual_annealing
 
     def body(param, objective, ev):
@@ -39,7 +30,7 @@ def dual_annealing_baseline(
             no_local_search=no_local_search,
         )
 
-    return run_offsets(problem, n_waypoints, max_evaluations, time_limit_s, target_S, bound_fraction, body)
+    return body
 
 
 solve = dual_annealing_baseline

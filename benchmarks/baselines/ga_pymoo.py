@@ -7,24 +7,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import run_offsets
-from .reference_cost import ReferenceProblem
+from ._common import offset_baseline
 
 __all__ = ["ga_pymoo", "solve"]
 
 
-def ga_pymoo(
-    problem: ReferenceProblem,
-    n_waypoints: int = 20,
-    seed: int = 0,
-    max_evaluations: int | None = 20000,
-    time_limit_s: float | None = None,
-    target_S: float | None = None,
-    *,
-    pop_size: int = 50,
-    bound_fraction: float = 0.5,
-    initial_sigma_fraction: float = 0.05,
-) -> dict:
+@offset_baseline
+def ga_pymoo(seed: int, *, pop_size: int = 50, initial_sigma_fraction: float = 0.05):
     """pymoo GA (SBX crossover, polynomial mutation, tournament selection).
 
     Initial population: the straight line plus normal draws of standard
@@ -60,7 +49,7 @@ def ga_pymoo(
         algorithm = GA(pop_size=pop_size, sampling=init, eliminate_duplicates=True)
         minimize(_P(), algorithm, termination, seed=int(seed), verbose=False)
 
-    return run_offsets(problem, n_waypoints, max_evaluations, time_limit_s, target_S, bound_fraction, body)
+    return body
 
 
 solve = ga_pymoo
