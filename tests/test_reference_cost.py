@@ -73,9 +73,18 @@ def _grid_problem(
     )
 
 
+def _eastward(**changes):
+    """``uniform_problem`` of a voyage from (0, 0) to (100, 0) at 10 kn, alpha 0.5, unless ``changes`` say otherwise."""
+    return uniform_problem(**{"start": [0, 0], "end": [100, 0], "speed": 10, "alpha": 0.5, **changes})
+
+
+# The baselines' small voyage: 20 nm in beam waves of |z| = 2.
+TINY = dict(end=[20, 0], model="beam", wave=(0.0, 2.0), extent=(-15, 35, -30, 30))
+
+
 # ---------------------------------------------------------------- route basics
 def test_plane_straight_line_time():
-    pb = uniform_problem(start=[0, 0], end=[100, 0], speed=10, alpha=1.0, model="beam", wave=(0, 2))
+    pb = _eastward(alpha=1.0, model="beam", wave=(0, 2))
     r = straight_route(pb, 4)
     res = route_cost(pb, r)
     assert res["T"] == pytest.approx(10.0, abs=1e-12)
@@ -92,16 +101,7 @@ def test_plane_straight_line_time():
 
 
 def test_leg_cost_sums_to_S():
-    pb = uniform_problem(
-        start=[0, 0],
-        end=[100, 0],
-        speed=12,
-        alpha=0.3,
-        model="beam",
-        wave=(1.0, 2.0),
-        wind=(3.0, -1.0),
-        Zv=[[0.1, 0.0], [0.02, 0.05]],
-    )
+    pb = _eastward(speed=12, alpha=0.3, model="beam", wave=(1.0, 2.0), wind=(3.0, -1.0), Zv=[[0.1, 0.0], [0.02, 0.05]])
     r = np.array([[0, 0], [20, 10], [50, -15], [80, 5], [100, 0]], float)
     res = route_cost(pb, r)
     assert np.sum(res["leg_cost"]) == pytest.approx(res["S"], rel=1e-12)
@@ -150,17 +150,8 @@ def test_linear_uniform_path_independence():
     Zv = np.array([[0.05, -0.03], [0.01, 0.08]])
     w, v = np.array([1.5, -0.8]), np.array([6.0, 4.0])
     z = Zw.T @ w + Zv.T @ v
-    pb = uniform_problem(
-        start=[0, 0],
-        end=[100, 30],
-        speed=10,
-        alpha=0.4,
-        model="linear",
-        wave=w,
-        wind=v,
-        Zw=Zw,
-        Zv=Zv,
-        extent=(-300, 400, -300, 300),
+    pb = _eastward(
+        end=[100, 30], alpha=0.4, model="linear", wave=w, wind=v, Zw=Zw, Zv=Zv, extent=(-300, 400, -300, 300)
     )
     for _ in range(20):
         n = int(rng.integers(0, 12))
@@ -177,7 +168,7 @@ def test_transposes_nonsymmetric_Zw_and_vhm0():
     np.testing.assert_allclose(wave_vector_from_vhm0(1.0, 225.0), [math.sqrt(0.5), math.sqrt(0.5)], atol=1e-15)
     w = wave_vector_from_vhm0(2.0, 0.0)  # (0, -2)
     Zw = np.array([[0.0, 0.0], [1.0, 0.0]])  # z_i = sum_j Zw[j, i] w_j -> z = (w_1, 0)
-    pb = uniform_problem(start=[0, 0], end=[100, 0], speed=10, alpha=0.0, model="linear", wave=w, Zw=Zw)
+    pb = _eastward(alpha=0.0, model="linear", wave=w, Zw=Zw)
     np.testing.assert_allclose(z_vectors(pb, np.array([0.0, -2.0, 0.0, 0.0])), [-2.0, 0.0])
     res = route_cost(pb, straight_route(pb, 3))
     assert res["C"] == pytest.approx(-200.0, rel=1e-12)  # z . (end - start) = -2 * 100
@@ -327,18 +318,14 @@ def test_vectorised_matches_loop_plane_random():
 
 # ---------------------------------------------------------------- feasibility
 def test_outside_grid_infeasible():
-    pb = uniform_problem(
-        start=[0, 0], end=[100, 0], speed=10, alpha=0.5, model="beam", wave=(0, 1), extent=(-10, 110, -20, 20)
-    )
+    pb = _eastward(model="beam", wave=(0, 1), extent=(-10, 110, -20, 20))
     assert route_cost(pb, straight_route(pb, 3))["feasible"]
     bad = np.array([[0, 0], [50, 30], [100, 0]], float)  # sample at (50, 30) outside
     res = route_cost(pb, bad)
     assert not res["feasible"] and np.isfinite(res["S"])
     assert not route_cost_loop(pb, bad)["feasible"]
     # only segment start points are sampled: an end just outside is not a sample
-    pb2 = uniform_problem(
-        start=[0, 0], end=[100, 0], speed=10, alpha=0.5, model="beam", wave=(0, 1), extent=(-10, 99, -20, 20)
-    )
+    pb2 = _eastward(model="beam", wave=(0, 1), extent=(-10, 99, -20, 20))
     assert route_cost(pb2, np.array([[0, 0], [50, 0], [100, 0]], float))["feasible"]
     v, ok = sample_field(pb, (200.0, 0.0), 0.0)
     assert not ok and np.all(np.isfinite(v))
@@ -346,16 +333,7 @@ def test_outside_grid_infeasible():
 
 def test_obstacle_crossing_infeasible():
     island = np.array([[40, -10], [60, -10], [60, 10], [40, 10]], float)
-    pb = uniform_problem(
-        start=[0, 0],
-        end=[100, 0],
-        speed=10,
-        alpha=0.5,
-        model="beam",
-        wave=(0, 1),
-        extent=(-10, 110, -50, 50),
-        obstacles=[island],
-    )
+    pb = _eastward(model="beam", wave=(0, 1), extent=(-10, 110, -50, 50), obstacles=[island])
     assert not route_cost(pb, straight_route(pb, 0))["feasible"]
     assert route_cost(pb, np.array([[0, 0], [50, 20], [100, 0]], float))["feasible"]
     # running along the coast (an edge) or touching a corner is allowed
@@ -393,9 +371,7 @@ def test_adapt_waypoints_split_and_merge():
 
 # ---------------------------------------------------------------- baselines
 def _tiny_beam():
-    pb = uniform_problem(
-        start=[0, 0], end=[20, 0], speed=10, alpha=0.5, model="beam", wave=(0.0, 2.0), extent=(-15, 35, -30, 30)
-    )
+    pb = _eastward(**TINY)
     S0 = route_cost(pb, straight_route(pb, 4))["S"]
     _, S_star = closed_form_beam(20.0, 0.5, 10.0, 2.0)
     return pb, S0, S_star
@@ -436,16 +412,7 @@ def test_paper_sa_variants_and_sphere():
     assert a["S"] < S0 and a["route"].shape[0] != 6
     assert route_cost(pb, a["route"])["S"] == pytest.approx(a["S"], rel=1e-12)
     # sphere: a short leg east along the equator, waves from the south
-    ps = uniform_problem(
-        geometry="sphere",
-        start=[0, 0],
-        end=[0.5, 0],
-        speed=10,
-        alpha=0.5,
-        model="beam",
-        wave=(0.0, 2.0),
-        extent=(-1, 1.5, -1, 1),
-    )
+    ps = _eastward(**TINY | dict(geometry="sphere", end=[0.5, 0], extent=(-1, 1.5, -1, 1)))
     S0s = route_cost(ps, straight_route(ps, 4))["S"]
     for name in ("paper_sa", "cmaes"):
         res = get_baseline(name)(ps, 4, seed=0, max_evaluations=300)
@@ -455,16 +422,7 @@ def test_paper_sa_variants_and_sphere():
 
 def test_paper_sa_leaves_infeasible_start():
     island = np.array([[8, -2], [12, -2], [12, 2], [8, 2]], float)
-    pb = uniform_problem(
-        start=[0, 0],
-        end=[20, 0],
-        speed=10,
-        alpha=0.5,
-        model="beam",
-        wave=(0.0, 2.0),
-        extent=(-15, 35, -30, 30),
-        obstacles=[island],
-    )
+    pb = _eastward(**TINY, obstacles=[island])
     assert not route_cost(pb, straight_route(pb, 4))["feasible"]
     res = get_baseline("paper_sa")(pb, 4, seed=0, max_evaluations=500)
     assert np.isfinite(res["S"]) and route_cost(pb, res["route"])["feasible"]
@@ -488,31 +446,11 @@ def test_quadrature_equals_paper_rule_on_densified_route(geometry, model):
     else:
         kw = dict(x=np.linspace(20, 28, 17), y=np.linspace(34, 42, 17), start=(22.97, 40.52), end=(25.72, 35.15))
         jitter = 0.2
+    kw |= dict(hours=(0, 4, 9, 40), model=model, alpha=0.35, offset=0.7)
+    kw |= dict(Zw=[[0.9, 0.3], [-0.1, 1.2]], Zv=[[0.04, 0.01], [0.0, 0.06]])
     for q in (2, 3, 5):
-        pb = _grid_problem(
-            _wavy,
-            geometry=geometry,
-            hours=(0, 4, 9, 40),
-            model=model,
-            alpha=0.35,
-            Zw=[[0.9, 0.3], [-0.1, 1.2]],
-            Zv=[[0.04, 0.01], [0.0, 0.06]],
-            offset=0.7,
-            samples_per_leg=q,
-            **kw,
-        )
-        pb1 = _grid_problem(
-            _wavy,
-            geometry=geometry,
-            hours=(0, 4, 9, 40),
-            model=model,
-            alpha=0.35,
-            Zw=[[0.9, 0.3], [-0.1, 1.2]],
-            Zv=[[0.04, 0.01], [0.0, 0.06]],
-            offset=0.7,
-            samples_per_leg=1,
-            **kw,
-        )
+        pb = _grid_problem(_wavy, geometry=geometry, samples_per_leg=q, **kw)
+        pb1 = _grid_problem(_wavy, geometry=geometry, samples_per_leg=1, **kw)
         r = straight_route(pb, 5)
         r[1:-1] += rng.normal(0, jitter, size=(5, 2))
         dense = densify(geometry, r, q)
@@ -582,36 +520,27 @@ def test_following_current_shortens_time_exactly():
 
 def test_cross_current_stronger_than_the_ship_is_infeasible():
     route = np.array([[0, 0], [50, 0], [100, 0]], float)
-    pb = uniform_problem(start=[0, 0], end=[100, 0], speed=10, alpha=0.5, wave=(0.0, 1.0), current=(0.0, 12.0))
+    pb = _eastward(wave=(0.0, 1.0), current=(0.0, 12.0))
     res = route_cost(pb, route)
     assert not res["feasible"] and np.isfinite(res["S"])
     assert set(res["piece_reason"]) == {"no headway against the current"}
     assert len(res["reasons"]) == 2 * 4 and "no headway" in res["reasons"][0]
     assert not route_cost_loop(pb, route)["feasible"]
     # exactly u across: still no headway (u_k <= |c x t|); just below: feasible
-    assert not route_cost(uniform_problem(start=[0, 0], end=[100, 0], speed=10, alpha=0.5, current=(0.0, 10.0)), route)[
-        "feasible"
-    ]
-    assert route_cost(uniform_problem(start=[0, 0], end=[100, 0], speed=10, alpha=0.5, current=(0.0, 9.9)), route)[
-        "feasible"
-    ]
+    assert not route_cost(_eastward(current=(0.0, 10.0)), route)["feasible"]
+    assert route_cost(_eastward(current=(0.0, 9.9)), route)["feasible"]
 
 
 def test_cross_current_heading_replaces_the_tangent():
     # track east, current 1 kn north, u = 10: g = sqrt(99), heading = unit(g t - c)
-    pb = uniform_problem(
-        start=[0, 0], end=[100, 0], speed=10, alpha=0.0, model="beam", wave=(1.0, 0.0), current=(0.0, 1.0)
-    )
+    pb = _eastward(alpha=0.0, model="beam", wave=(1.0, 0.0), current=(0.0, 1.0))
     res = route_cost(pb, np.array([[0, 0], [100, 0]], float))
     g = math.sqrt(99.0)
     assert res["T"] == pytest.approx(100.0 / g, rel=1e-12)
     np.testing.assert_allclose(res["piece_heading"], [[g / 10, -0.1]] * 4, rtol=1e-12)
     assert res["C"] == pytest.approx(0.01 * 100.0, rel=1e-12)  # (z x e)^2 = 0.1^2 per nm
     lin = route_cost(
-        uniform_problem(
-            start=[0, 0], end=[100, 0], speed=10, alpha=0.0, model="linear", wave=(0.0, 1.0), current=(0.0, 1.0)
-        ),
-        np.array([[0, 0], [100, 0]]),
+        _eastward(alpha=0.0, model="linear", wave=(0.0, 1.0), current=(0.0, 1.0)), np.array([[0, 0], [100, 0]])
     )
     assert lin["C"] == pytest.approx(-0.1 * 100.0, rel=1e-12)  # z . e with z = (0, 1)
 
@@ -624,20 +553,18 @@ def test_speed_loss_hook_and_floor():
         seen["shapes"] = (np.shape(wind), np.shape(wave), np.shape(heading))
         return np.full(heading.shape[0], -2.0)
 
-    pb = uniform_problem(start=[0, 0], end=[100, 0], speed=10, alpha=1.0, wave=(0, 1), speed_loss=loss)
+    pb = _eastward(alpha=1.0, wave=(0, 1), speed_loss=loss)
     assert route_cost(pb, route)["T"] == pytest.approx(100.0 / 8.0, rel=1e-12)
     assert seen["shapes"] == ((1, 2), (1, 2), (1, 2))
-    floor = uniform_problem(
-        start=[0, 0], end=[100, 0], speed=10, alpha=1.0, speed_loss=lambda u, wind, wave, h: np.full(h.shape[0], -50.0)
-    )
+    floor = _eastward(alpha=1.0, speed_loss=lambda u, wind, wave, h: np.full(h.shape[0], -50.0))
     assert route_cost(floor, route)["T"] == pytest.approx(100.0 / 1.0, rel=1e-12)  # max(u + F, 0.1 u)
 
     # head seas slow the ship more than following seas (a toy model, as SPEC 4b asks of real ones)
     def toy(u, wind, wave, heading):
         return -0.5 * (1.0 - np.einsum("ij,ij->i", wave, heading) / np.maximum(np.hypot(*wave.T), 1e-12))
 
-    east = uniform_problem(start=[0, 0], end=[100, 0], speed=10, alpha=1.0, wave=(-2.0, 0.0), speed_loss=toy)
-    west = uniform_problem(start=[0, 0], end=[100, 0], speed=10, alpha=1.0, wave=(2.0, 0.0), speed_loss=toy)
+    east = _eastward(alpha=1.0, wave=(-2.0, 0.0), speed_loss=toy)
+    west = _eastward(alpha=1.0, wave=(2.0, 0.0), speed_loss=toy)
     assert route_cost(east, route)["T"] == pytest.approx(100.0 / 9.0, rel=1e-12)
     assert route_cost(west, route)["T"] == pytest.approx(10.0, rel=1e-12)
 

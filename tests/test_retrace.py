@@ -71,9 +71,8 @@ def _jitted_functions():
 
 
 def _problems(run):
-    open_sea = create_problem(
-        [0.0, 0.0],
-        [60.0, 0.0],
+    """The open-sea and the island problem of one run: its numbers, the same shapes."""
+    common = dict(
         wave=run["wave"],
         speed=run["speed"],
         alpha=run["alpha"],
@@ -82,18 +81,8 @@ def _problems(run):
         spacing=6.0,
         optimiser=SMALL,
     )
-    island = create_problem(
-        [0.0, 0.0],
-        [60.0, 0.0],
-        wave=run["wave"],
-        speed=run["speed"],
-        alpha=run["alpha"],
-        comfort_model="beam",
-        Zw=run["Zw"],
-        spacing=6.0,
-        optimiser=SMALL,
-        obstacles=[box(25.0, -4.0, 35.0, 4.0)],
-    )
+    open_sea = create_problem([0.0, 0.0], [60.0, 0.0], **common)
+    island = create_problem([0.0, 0.0], [60.0, 0.0], obstacles=[box(25.0, -4.0, 35.0, 4.0)], **common)
     return open_sea, island
 
 
