@@ -28,7 +28,8 @@ import numpy as np
 
 from .geography.exact import obstacle_index
 from .kernel.cost import evaluate_route
-from .kernel.land import NM_PER_DEGREE, empty_land
+from .kernel.earth import nm_per_degree
+from .kernel.land import empty_land
 from .kernel.moves import Context, make_chain, shift_deltas
 from .kernel.route import pad_route
 
@@ -76,9 +77,8 @@ class _Route:
         self.min_leg = np.minimum(0.5 * spacing, lengths * (1 - 1e-9))
         self.max_leg = max(2.0 * spacing, float(lengths.max(initial=0.0)))
         if problem.geometry == "sphere":
-            self.nm_per_unit = np.stack(
-                [NM_PER_DEGREE * np.cos(np.radians(route[:, 1])), np.full(self.n, NM_PER_DEGREE)], 1
-            )
+            east, north = nm_per_degree(route[:, 1])
+            self.nm_per_unit = np.stack([east, np.full(self.n, north)], 1)
         else:
             self.nm_per_unit = np.ones((self.n, 2))
         with jax.enable_x64(True):

@@ -9,6 +9,7 @@ import pytest
 import shapely
 
 from shiproute_jax.errors import ShiprouteError
+from shiproute_jax.geography.polygons import polygon_parts
 from shiproute_jax.io import coastline
 from shiproute_jax.io.coastline import (
     area_km2,
@@ -175,7 +176,7 @@ def test_gshhs_box_matches_shipped_subset(aegean):
     assert all(p.is_valid for p in fresh)
     assert all(area_km2(p) >= 0.1 for p in fresh)
     clip = shapely.box(lon_min, lat_min, lon_max, lat_max)
-    shipped = [q for p in aegean if p.intersects(clip) for q in coastline._polygon_parts(p.intersection(clip))]
+    shipped = [q for p in aegean if p.intersects(clip) for q in polygon_parts(p.intersection(clip))]
     # Simplification (0.002 deg) shaves the smallest islets a little.
     shipped = [p for p in shipped if area_km2(p) >= 0.05]
     assert abs(len(fresh) - len(shipped)) <= max(2, len(fresh) // 10)

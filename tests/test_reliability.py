@@ -22,10 +22,10 @@ from shiproute_jax import OptimiserConfig, create_problem
 from shiproute_jax.cli import main
 from shiproute_jax.errors import ShiprouteError
 from shiproute_jax.io.longitudes import continuous, is_periodic, reported_longitudes, widen_periodic
+from shiproute_jax.kernel.earth import EARTH_RADIUS_NM
 from shiproute_jax.kernel.route import straight_route
 from shiproute_jax.solver import check_endpoints, evaluate_exact
 
-EARTH_RADIUS_NM = 3440.065
 # Two degrees of the equator: the short way from 179 E to 179 W.
 SHORT_WAY_NM = EARTH_RADIUS_NM * math.radians(2.0)
 

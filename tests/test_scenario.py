@@ -16,7 +16,6 @@ from hypothesis import strategies as st
 from shiproute_jax.errors import ShiprouteError
 from shiproute_jax.io.scenario import (
     BUILTIN_COASTLINES,
-    EARTH_RADIUS_NM,
     FieldSpec,
     ObstacleSpec,
     Scenario,
@@ -26,6 +25,7 @@ from shiproute_jax.io.scenario import (
     waypoints_needed,
     with_overrides,
 )
+from shiproute_jax.kernel.earth import EARTH_RADIUS_NM
 
 SOURCE = "scenario.toml"
 DROP = object()

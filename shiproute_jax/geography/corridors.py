@@ -20,7 +20,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..kernel.land import NM_PER_DEGREE, LandRaster, clearance
+from ..kernel.earth import NM_PER_DEGREE
+from ..kernel.land import LandRaster, clearance
 from .exact import obstacle_index
 from .raster import BAND_CELLS
 

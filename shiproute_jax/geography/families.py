@@ -86,13 +86,14 @@ import numpy as np
 import shapely
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
-from shapely.geometry import LineString, MultiPolygon, Point, Polygon, box
+from shapely.geometry import LineString, MultiPolygon, Point, box
 from shapely.geometry.polygon import orient
 
 from ..errors import ShiprouteError
+from ..kernel.earth import haversine_nm
+from .exact import INTERIOR
+from .polygons import as_polygons, polygon_parts
 
-EARTH_RADIUS_NM = 3440.065  # docs/model.md, Geometry (same as geometry.EARTH_RADIUS_NM, without importing JAX)
-INTERIOR = "T********"
 DEFAULT_MAX_NODES = 1000
 
 __all__ = [
@@ -108,19 +109,9 @@ __all__ = [
 # small geometry helpers
 
 
-def _haversine_nm(a, b):
-    a = np.radians(np.asarray(a, dtype=float))
-    b = np.radians(np.asarray(b, dtype=float))
-    h = (
-        np.sin((b[..., 1] - a[..., 1]) / 2) ** 2
-        + np.cos(a[..., 1]) * np.cos(b[..., 1]) * np.sin((b[..., 0] - a[..., 0]) / 2) ** 2
-    )
-    return 2.0 * EARTH_RADIUS_NM * np.arcsin(np.sqrt(np.clip(h, 0.0, 1.0)))
-
-
 def _leg_lengths(a, b, geometry: str):
     if geometry == "sphere":
-        return _haversine_nm(a, b)
+        return haversine_nm(a, b)
     if geometry == "plane":
         return np.hypot(*(np.asarray(b, float) - np.asarray(a, float)).T)
     raise ShiprouteError(f"unknown geometry {geometry!r} (expected 'plane' or 'sphere')")
@@ -135,28 +126,8 @@ def route_length_nm(polyline, geometry: str = "plane") -> float:
 
 
 def _polygons(polygons) -> list:
-    """Shapely polygons from polygons, multipolygons or rings of points (empty ones dropped)."""
-    out = []
-    for item in polygons:
-        if isinstance(item, MultiPolygon):
-            out.extend(item.geoms)
-        elif isinstance(item, Polygon):
-            out.append(item)
-        else:
-            try:
-                out.append(Polygon(np.asarray(item, dtype=float)))
-            except Exception as error:  # noqa: BLE001 - a malformed ring is the caller's input
-                raise ShiprouteError(f"an obstacle is neither a polygon nor a ring of points ({error})") from None
-    return [p if p.is_valid else p.buffer(0) for p in out if not p.is_empty]
-
-
-def _polygon_parts(geometry) -> list:
-    """The polygons of a (multi)polygon or collection."""
-    if geometry is None or geometry.is_empty:
-        return []
-    if isinstance(geometry, Polygon):
-        return [geometry]
-    return [g for part in getattr(geometry, "geoms", []) for g in _polygon_parts(part)]
+    """Valid shapely polygons from polygons, multipolygons or rings of points (empty ones dropped)."""
+    return [p if p.is_valid else p.buffer(0) for p in as_polygons(polygons)]
 
 
 def _segment_geometries(a, b):
@@ -276,7 +247,7 @@ def route_meets_obstacles(polyline, polygons) -> list[int]:
     polys = _polygons(polygons)
     if len(points) < 2 or not polys:
         return []
-    checker = _Checker(_polygon_parts(shapely.union_all(polys)))
+    checker = _Checker(polygon_parts(shapely.union_all(polys)))
     return [int(k) for k in np.flatnonzero(checker.blocked(points[:-1], points[1:]))]
 
 
@@ -459,7 +430,7 @@ def _node_count(parts) -> int:
 def _covering_pieces(geometry, tol) -> list:
     """Polygons with fewer vertices that together cover ``geometry`` (outward buffer, then simplify)."""
     out = []
-    for part in _polygon_parts(geometry):
+    for part in polygon_parts(geometry):
         if len(part.exterior.coords) <= 9 and not part.interiors:
             out.append(part)
             continue
@@ -524,7 +495,7 @@ def _conservative_parts(parts, start, end, max_nodes, zoom=4.0):
     tol = max(perimeter / (10.0 * max_nodes), 1e-6 * extent)
     reduced = parts
     for _ in range(12):
-        reduced = _polygon_parts(_multiscale_cover(union, parts, tol, (start, end), extent, zoom))
+        reduced = polygon_parts(_multiscale_cover(union, parts, tol, (start, end), extent, zoom))
         count = _node_count(reduced)
         if count <= max_nodes:
             break
@@ -592,7 +563,7 @@ def visibility_shortest_path(start, end, polygons, geometry: str = "plane", max_
     _check_endpoints(start, end, union)
     if np.array_equal(start, end):
         return np.array([start, end]), 0.0
-    graph = _build_graph(start, end, _polygon_parts(union), geometry, max_nodes)
+    graph = _build_graph(start, end, polygon_parts(union), geometry, max_nodes)
     length, path = graph.shortest()
     if path is None:
         raise _no_route(start, end, graph)
@@ -754,8 +725,8 @@ def bypass_families(problem_like, max_families: int = 64, max_nodes: int = DEFAU
     _check_endpoints(start, end, union)
 
     blockers, island = _classify(polys, start, end)
-    truth = _polygon_parts(union)
-    graph = _build_graph(start, end, _polygon_parts(shapely.union_all(blockers)), geometry, max_nodes, truth)
+    truth = polygon_parts(union)
+    graph = _build_graph(start, end, polygon_parts(shapely.union_all(blockers)), geometry, max_nodes, truth)
 
     bases, labels = _side_bases(start, end, crossed, polys, blockers, island)
     if len(bases) == 0:
@@ -773,7 +744,7 @@ def bypass_families(problem_like, max_families: int = 64, max_nodes: int = DEFAU
         raise _no_route(start, end, graph)
     chosen = _with_every_side(search, found, max_families) if len(found) == max_families else found
     out = _feasible_families(
-        graph, chosen, labels, search.n, _Checker(_polygon_parts(union)), start, end, geometry, reach
+        graph, chosen, labels, search.n, _Checker(polygon_parts(union)), start, end, geometry, reach
     )
     if not out:
         raise _no_route(start, end, graph)

@@ -10,9 +10,11 @@ from __future__ import annotations
 import numpy as np
 import shapely
 from shapely import affinity
-from shapely.geometry import LineString, MultiPolygon, Point, Polygon
+from shapely.geometry import Point, Polygon
 
 from ..errors import ShiprouteError
+from .exact import obstacle_index
+from .polygons import as_polygons
 from .raster import metric_scale, rasterise
 
 SNAP_PUSH_NM = 0.05
@@ -23,20 +25,7 @@ def _as_polygons(obstacles, origin: str) -> list:
         from ..io.coastline import polygons_from_geojson
 
         return polygons_from_geojson(obstacles)
-    polygons = []
-    for item in obstacles:
-        if isinstance(item, Polygon):
-            polygons.append(item)
-        elif isinstance(item, MultiPolygon):
-            polygons.extend(item.geoms)
-        else:
-            try:
-                polygons.append(Polygon(np.asarray(item, dtype=float)))
-            except Exception as error:  # noqa: BLE001 - any malformed ring is the user's input
-                raise ShiprouteError(
-                    f"{origin}: an obstacle is neither a polygon nor a ring of points ({error})"
-                ) from None
-    return [p for p in polygons if not p.is_empty]
+    return as_polygons(obstacles, origin)
 
 
 def obstacles_from_spec(spec, origin: str) -> list:
@@ -232,34 +221,10 @@ def _near_the_raster(polygons, extent):
 
 
 def segment_crossings(problem, route) -> list[int]:
-    """Indices of segments whose straight line meets the interior of an obstacle."""
+    """Indices of segments whose straight line meets the interior of an obstacle (the exact test of ``exact``)."""
     if not problem.obstacles:
         return []
-    union = _prepared_union(problem.obstacles)
-    route = np.asarray(route, dtype=float)
-    bad = []
-    for k in range(route.shape[0] - 1):
-        a, b = route[k], route[k + 1]
-        geometry = Point(a) if np.allclose(a, b) else LineString([a, b])
-        if shapely.relate_pattern(geometry, union, "T********"):
-            bad.append(k)
-    return bad
-
-
-_UNIONS: dict = {}
-
-
-def _prepared_union(obstacles):
-    """The union of ``obstacles``, prepared once per obstacle tuple (they are immutable)."""
-    key = id(obstacles)
-    cached = _UNIONS.get(key)
-    if cached is None or cached[0] is not obstacles:
-        union = shapely.union_all(list(obstacles))
-        shapely.prepare(union)
-        cached = (obstacles, union)
-        _UNIONS.clear()
-        _UNIONS[key] = cached
-    return cached[1]
+    return obstacle_index(problem.obstacles).blocked_legs(route)
 
 
 def route_clear_exact(problem, route) -> bool:

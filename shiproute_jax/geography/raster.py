@@ -21,7 +21,8 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from ..kernel.land import NM_PER_DEGREE, LandRaster
+from ..kernel.earth import nm_per_degree
+from ..kernel.land import LandRaster
 
 BAND_CELLS = 3
 
@@ -30,8 +31,7 @@ def metric_scale(geometry: str, latitudes) -> np.ndarray:
     """nm per coordinate unit (x, y); on the sphere at the largest ``|latitude|`` (a lower bound)."""
     if geometry != "sphere":
         return np.array([1.0, 1.0])
-    coslat = float(np.cos(np.radians(min(89.0, float(np.max(np.abs(latitudes)))))))
-    return np.array([NM_PER_DEGREE * coslat, NM_PER_DEGREE])
+    return np.array(nm_per_degree(min(89.0, float(np.max(np.abs(latitudes))))))
 
 
 def _rings(union):

@@ -34,9 +34,11 @@ import shapely
 from shapely.geometry import Polygon, mapping, shape
 
 from shiproute_jax.errors import ShiprouteError
+from shiproute_jax.geography.polygons import polygon_parts, valid_parts
+from shiproute_jax.kernel.earth import EARTH_RADIUS_NM, KM_PER_NM
 
 #: Earth radius in km, the 3440.065 nm of docs/model.md, Geometry.
-EARTH_RADIUS_KM = 3440.065 * 1.852
+EARTH_RADIUS_KM = EARTH_RADIUS_NM * KM_PER_NM
 #: Kilometres per degree of latitude (and of longitude at the equator).
 KM_PER_DEG = EARTH_RADIUS_KM * math.pi / 180.0
 
@@ -64,26 +66,6 @@ def area_km2(geom) -> float:
         return 0.0
     projected = shapely.transform(geom, lambda xy: np.column_stack([xy[:, 0] * np.cos(np.radians(xy[:, 1])), xy[:, 1]]))
     return float(projected.area) * KM_PER_DEG**2
-
-
-def _polygon_parts(geom) -> list[Polygon]:
-    """Polygonal parts of any geometry (lines and points from clipping dropped)."""
-    if geom is None or geom.is_empty:
-        return []
-    if geom.geom_type == "Polygon":
-        return [geom]
-    if geom.geom_type in ("MultiPolygon", "GeometryCollection"):
-        out: list[Polygon] = []
-        for g in geom.geoms:
-            out.extend(_polygon_parts(g))
-        return out
-    return []
-
-
-def _valid_parts(geom) -> list[Polygon]:
-    if not geom.is_valid:
-        geom = shapely.make_valid(geom)
-    return [p for p in _polygon_parts(geom) if not p.is_empty and p.area > 0]
 
 
 def distance_to_water_km(polygons: Iterable[Polygon], lon: float, lat: float) -> float:
@@ -199,7 +181,7 @@ def load_gshhs_box(
     if lakes and (by_level.get(2) or by_level.get(3)):
         land_geom = shapely.difference(shapely.union_all(land), shapely.union_all(by_level.get(2, [])))
         islands = shapely.difference(shapely.union_all(by_level.get(3, [])), shapely.union_all(by_level.get(4, [])))
-        land = _polygon_parts(shapely.union(land_geom, islands))
+        land = polygon_parts(shapely.union(land_geom, islands))
     return _kept_parts(land, min_area_km2, simplify_deg)
 
 
@@ -234,7 +216,7 @@ def _clipped_by_level(lonlat_box, levels, min_area_km2: float) -> dict[int, list
             # repairing the small clipped piece is far cheaper than repairing
             # Eurasia's 140,000 points.
             clipped = shapely.clip_by_rect(Polygon(xy), lon_min, lat_min, lon_max, lat_max)
-            by_level.setdefault(int(t["level"][i]), []).extend(_valid_parts(clipped))
+            by_level.setdefault(int(t["level"][i]), []).extend(valid_parts(clipped))
     return by_level
 
 
@@ -246,7 +228,7 @@ def _kept_parts(land, min_area_km2: float, simplify_deg: float | None) -> list[P
             continue
         if simplify_deg:
             simple = part.simplify(float(simplify_deg), preserve_topology=True)
-            out.extend(_valid_parts(simple))
+            out.extend(valid_parts(simple))
         else:
             out.append(part)
     # Largest first: the mainland, then islands in order of size.
@@ -275,7 +257,7 @@ def polygons_from_geojson(path_or_dict: str | os.PathLike | dict[str, Any]) -> l
         geom = _feature_geometry(feat, f"{source}: feature {k}")
         if geom is None:
             continue
-        out.extend(_valid_parts(geom))
+        out.extend(valid_parts(geom))
     return out
 
 
@@ -388,7 +370,7 @@ def polygons_to_geojson(
         geom = poly
         if precision is not None:
             geom = shapely.set_precision(poly, 10.0 ** (-precision))
-            parts = _polygon_parts(geom)
+            parts = polygon_parts(geom)
             if not parts:
                 continue
             geom = parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts)

@@ -27,6 +27,7 @@ except ModuleNotFoundError:  # Python 3.10
 
 from ..config import SETTINGS
 from ..errors import ShiprouteError
+from ..kernel.earth import haversine_nm
 
 GEOMETRIES = ("plane", "sphere")
 COMFORT_MODELS = ("linear", "beam")
@@ -35,7 +36,6 @@ SPEED_LOSS_MODELS = ("none", "kwon")
 SHIP_LOADINGS = ("laden", "ballast")
 SHIP_HULLS = ("general", "container")
 
-EARTH_RADIUS_NM = 3440.065
 DEFAULT_GEOMETRY = "plane"
 DEFAULT_SPEED_KNOTS = 10.0
 DEFAULT_ALPHA = 0.5
@@ -404,9 +404,7 @@ def _point(value, geometry, source, key) -> tuple[float, float]:
 def straight_line_nm(start, end, geometry: str) -> float:
     """Length in nm of the straight line (plane) or great circle (sphere)."""
     if geometry == "sphere":
-        lon0, lat0, lon1, lat1 = map(math.radians, (*start, *end))
-        h = math.sin((lat1 - lat0) / 2) ** 2 + math.cos(lat0) * math.cos(lat1) * math.sin((lon1 - lon0) / 2) ** 2
-        return 2.0 * EARTH_RADIUS_NM * math.asin(min(1.0, math.sqrt(h)))
+        return float(haversine_nm(start, end))
     return math.hypot(end[0] - start[0], end[1] - start[1])
 
 

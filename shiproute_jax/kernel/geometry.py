@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import jax.numpy as jnp
 import numpy as np
 
-EARTH_RADIUS_NM = 3440.065
+from .earth import EARTH_RADIUS_NM, haversine_nm
 
 
 def safe_norm(vectors, axis=-1):
@@ -137,13 +137,8 @@ class Sphere:
         return points, tangents
 
     def distance_np(self, a, b):
-        a = np.radians(np.asarray(a, float))
-        b = np.radians(np.asarray(b, float))
-        h = (
-            np.sin((b[..., 1] - a[..., 1]) / 2) ** 2
-            + np.cos(a[..., 1]) * np.cos(b[..., 1]) * np.sin((b[..., 0] - a[..., 0]) / 2) ** 2
-        )
-        return 2 * self.radius_nm * np.arcsin(np.sqrt(np.clip(h, 0, 1)))
+        """Host-side NumPy distance (float64): the haversine on this sphere."""
+        return haversine_nm(a, b, self.radius_nm)
 
 
 def _unit_vector(lonlat):

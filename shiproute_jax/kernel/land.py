@@ -26,8 +26,9 @@ from typing import NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from .earth import NM_PER_DEGREE
+
 PIECES_PER_LEG = 8
-NM_PER_DEGREE = 3440.065 * np.pi / 180.0
 
 
 class LandRaster(NamedTuple):
