@@ -180,15 +180,6 @@ def write_outputs(args, problem, result) -> None:
         pending.commit()
 
 
-def _write_json(path: pathlib.Path, payload: dict) -> None:
-    """Write ``payload`` to ``path`` whole (never NaN)."""
-    from .io.export import json_text
-
-    with PendingOutputs(make_parents=True) as pending:
-        pending.stage_text(path, json_text(payload, "result"), "JSON")
-        pending.commit()
-
-
 # --------------------------------------------------------------------------
 # solve
 
