@@ -101,11 +101,10 @@ class OptimiserConfig:
     lattice_nm: float = _real(
         0.0, "lattice spacing of the corridor search in nm (0: a quarter of the waypoint spacing)", 0.0, 1e6
     )
-    loop_tolerance: float = _setting(
+    loop_tolerance: float = _real(
         1e-3,
         "relative rise of S accepted to take out the loops (legs doubling back) by which a constant-speed ship "
         "waits for the weather (0: only when that costs nothing)",
-        "float",
         0.0,
         1.0,
     )
