@@ -83,13 +83,20 @@ def _build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("route", type=pathlib.Path, help="JSON with a 'route' key, or GeoJSON")
     evaluate.add_argument("--snap", action="store_true", help=argparse.SUPPRESS)
 
-    sweep = sub.add_parser("sweep", help="solve for many alphas in one batch")
+    sweep = sub.add_parser("sweep", help="solve a study: alphas x departures x ensemble members in one batch")
     sweep.add_argument("scenario", type=pathlib.Path)
     sweep.add_argument("--alpha", help="comma-separated alphas, e.g. 0.1,0.5,0.9")
     sweep.add_argument(
+        "--departures",
+        help="comma-separated departures: ISO date-times (2026-01-15T06:00) or hours after the scenario's",
+    )
+    sweep.add_argument("--departure-every", help="a departure axis from the scenario's departure: the step, e.g. 3h")
+    sweep.add_argument("--count", help="the number of departures of --departure-every")
+    sweep.add_argument(
         "--members", help="solve each ensemble member alone, in one batch: all, or indices such as 0,3,5"
     )
-    sweep.add_argument("--out", type=pathlib.Path, required=True)
+    sweep.add_argument("--max-memory", help="memory the study may use, e.g. 8GiB (default: the available memory)")
+    sweep.add_argument("--out", type=pathlib.Path, required=True, help="study.nc (xarray Dataset) or sweep JSON")
     sweep.add_argument("--plot", type=pathlib.Path, help="write a PNG of the Pareto front and routes")
     add_run_options(sweep)
 
@@ -388,63 +395,208 @@ def evaluation_payload(problem, route) -> dict:
 # sweep, demo
 
 
+def _axis_items(text: str, option: str) -> list[str]:
+    """The comma-separated items of an axis option; an empty axis is refused."""
+    items = [item.strip() for item in text.split(",")]
+    if not any(items):
+        raise ShiprouteError(f"{option}: the axis is empty; give at least one value")
+    return items
+
+
+def _distinct(values, shown, option: str) -> list:
+    """``values`` with a repeated one refused (``shown`` are the values as given)."""
+    seen = {}
+    for value, text in zip(values, shown):
+        if value in seen:
+            same = "" if seen[value] == text else f" (the same as {seen[value]})"
+            raise ShiprouteError(f"{option}: {text} is given twice{same}; each value of an axis must be distinct")
+        seen[value] = text
+    return list(values)
+
+
 def _parse_alphas(text: str):
     values = []
-    for item in text.split(","):
+    for item in _axis_items(text, "--alpha"):
         try:
             value = float(item)
         except ValueError:
-            raise ShiprouteError(f"--alpha: {item.strip()!r} is not a number") from None
+            raise ShiprouteError(f"--alpha: {item!r} is not a number") from None
         if not 0.0 <= value <= 1.0:
             raise ShiprouteError(f"--alpha: {value} is outside [0, 1]")
         values.append(value)
-    if not values:
-        raise ShiprouteError("--alpha: give at least one value")
-    return values
+    return _distinct(values, [str(v) for v in values], "--alpha")
 
 
 def _parse_members(text: str) -> list[int] | None:
     if text.strip() == "all":
         return None
     members = []
-    for item in text.split(","):
-        if not item.strip().isdigit():
-            raise ShiprouteError(f"--members: {item.strip()!r} is not a member index (or say all)")
+    for item in _axis_items(text, "--members"):
+        if not item.isdigit():
+            raise ShiprouteError(f"--members: {item!r} is not a member index (or say all)")
         members.append(int(item))
-    return members
+    return _distinct(members, [str(m) for m in members], "--members")
+
+
+_DURATION_UNITS = {"min": 1 / 60, "m": 1 / 60, "h": 1.0, "d": 24.0}
+
+
+def _parse_hours(text: str, option: str) -> float:
+    """A duration such as 3h, 90min, 1.5d or a bare number of hours."""
+    item = text.strip().lower()
+    for unit, hours in _DURATION_UNITS.items():
+        if item.endswith(unit):
+            item, scale = item[: -len(unit)], hours
+            break
+    else:
+        scale = 1.0
+    try:
+        value = float(item) * scale
+    except ValueError:
+        raise ShiprouteError(f"{option}: {text!r} is not a duration (say 3h, 90min or 1d)") from None
+    if not math.isfinite(value):
+        raise ShiprouteError(f"{option}: {text!r} is not a finite duration")
+    return value
+
+
+def _departure_spec(args):
+    """What the departure options say, checked before any work: None, or a list of ISO strings or hours."""
+    given = args.departures is not None, args.departure_every is not None, args.count is not None
+    if given[0] and (given[1] or given[2]):
+        raise ShiprouteError("sweep: give either --departures or --departure-every with --count, not both")
+    if given[1] != given[2]:
+        raise ShiprouteError("sweep: --departure-every and --count go together (e.g. --departure-every 3h --count 16)")
+    if given[0]:
+        return _axis_items(args.departures, "--departures")
+    if not given[1]:
+        return None
+    step = _parse_hours(args.departure_every, "--departure-every")
+    if step <= 0:
+        raise ShiprouteError(f"--departure-every: {args.departure_every!r} must be a positive duration")
+    if not args.count.strip().isdigit():
+        raise ShiprouteError(f"--count: {args.count!r} is not a whole number of departures")
+    if int(args.count) == 0:
+        raise ShiprouteError("--count: 0 departures make an empty axis; give at least one")
+    return [step * i for i in range(int(args.count))]
+
+
+def _departure_hours(problem, spec) -> list[float] | None:
+    """The departure axis in hours after the scenario's departure; repeated departures are refused."""
+    if spec is None:
+        return None
+    hours, shown = [], []
+    for item in spec:
+        if isinstance(item, float):
+            hours.append(item)
+            shown.append(f"{item:g} h")
+            continue
+        try:
+            hours.append(float(item))
+        except ValueError:
+            hours.append(_hours_after_departure(problem, item))
+        shown.append(item)
+    return _distinct([round(h, 6) for h in hours], shown, "--departures" if isinstance(spec[0], str) else "--count")
+
+
+def _hours_after_departure(problem, text: str) -> float:
+    import numpy as np
+
+    from .io.scenario import to_datetime64
+
+    moment = to_datetime64(text, "--departures", key="a departure")
+    if problem.departure is None:
+        raise ShiprouteError(
+            f"--departures: {text} is a date-time, but {problem.source} has no departure date "
+            "(its field's times are hours); give hours after departure instead"
+        )
+    return float((moment - problem.departure) / np.timedelta64(1, "s")) / 3600.0
+
+
+def _parse_memory(text) -> int | None:
+    if text is None:
+        return None
+    units = {
+        "kib": 2**10,
+        "mib": 2**20,
+        "gib": 2**30,
+        "tib": 2**40,
+        "kb": 1e3,
+        "mb": 1e6,
+        "gb": 1e9,
+        "tb": 1e12,
+        "b": 1,
+    }
+    item = text.strip().lower()
+    scale = next((units[u] for u in units if item.endswith(u)), 1)
+    number = item[: len(item) - next((len(u) for u in units if item.endswith(u)), 0)]
+    try:
+        value = float(number) * scale
+    except ValueError:
+        raise ShiprouteError(f"--max-memory: {text!r} is not an amount of memory (say 8GiB or 500MB)") from None
+    if not value > 0 or not math.isfinite(value):
+        raise ShiprouteError(f"--max-memory: {text!r} must be a positive amount of memory")
+    return int(value)
+
+
+def is_netcdf(path: pathlib.Path) -> bool:
+    """``--out`` names a NetCDF study (by its suffix); anything else is written as JSON."""
+    return path.suffix.lower() in (".nc", ".nc4", ".netcdf")
 
 
 def cmd_sweep(args) -> int:
-    if (args.alpha is None) == (args.members is None):
-        raise ShiprouteError("sweep: give exactly one of --alpha A1,A2,... or --members all|I1,I2,...")
     alphas = _parse_alphas(args.alpha) if args.alpha is not None else None
     members = _parse_members(args.members) if args.members is not None else None
+    departures = _departure_spec(args)
+    if args.alpha is None and args.members is None and departures is None:
+        raise ShiprouteError("sweep: give at least one axis: --alpha, --departures (or --departure-every) or --members")
+    memory = _parse_memory(args.max_memory)
     check_outputs(args)
     problem = _load_problem(args)
-    from .io.export import json_text
-    from .studies import sweep_alpha, sweep_members
+    from .studies import run_study
 
+    if args.members is not None and members is None:
+        members = list(range(problem.with_ensemble("mean").members)) if problem.member_values is not None else []
+        if not members:
+            raise ShiprouteError(f"{problem.source}: --members needs a field with a member (or number) dimension")
     t0 = time.perf_counter()
-    if alphas is not None:
-        sweep = sweep_alpha(problem, alphas, seed=args.seed, progress=not args.quiet)
-        what = f"{len(alphas)} alphas"
-    else:
-        sweep = sweep_members(problem, members, seed=args.seed, progress=not args.quiet)
-        what = f"{len(sweep.entries)} ensemble members"
-    results = sweep.results_json()
+    study = run_study(
+        problem,
+        alphas=alphas,
+        departure_hours=_departure_hours(problem, departures),
+        members=members,
+        seed=args.seed,
+        progress=not args.quiet,
+        memory_limit=memory,
+    )
+    wall = time.perf_counter() - t0
+    _write_study(args, problem, study, wall)
+    _say(args, f"{len(study.entries)} problems ({' x '.join(study.axes.present())}) solved in {wall:.1f} s")
+    return 0
+
+
+def _write_study(args, problem, study, wall: float) -> None:
+    """Write ``--out`` (NetCDF or JSON by suffix) and ``--plot`` whole, renamed into place together."""
+    from .io.export import json_text
+
+    results = study.results_json()
     for entry in results:
-        if "route" in entry:
-            entry["route"] = problem.reported_route(entry["route"]).tolist()
-    payload = {"results": results, "wall_seconds": time.perf_counter() - t0}
+        entry["route"] = problem.reported_route(entry["route"]).tolist()
+    payload = {"results": results, "wall_seconds": wall}
+    seed = problem.optimiser.seed if args.seed is None else args.seed
     with PendingOutputs(make_parents=True) as pending:
-        pending.stage_text(args.out, json_text(payload, "sweep"), "JSON")
+        if is_netcdf(args.out):
+            from .io.study_dataset import study_dataset, write_study_netcdf
+
+            study.wall_seconds = wall
+            dataset = study_dataset(study, problem, seed, reported_route=problem.reported_route)
+            pending.stage(args.out, lambda temporary: write_study_netcdf(dataset, temporary), "NetCDF")
+        else:
+            pending.stage_text(args.out, json_text(payload, "sweep"), "JSON")
         if args.plot:
             from .plotting import sweep_plot
 
             _stage_plot(pending, args.plot, lambda temporary: sweep_plot(problem, payload["results"], temporary))
         pending.commit()
-    _say(args, f"{what} solved in {payload['wall_seconds']:.1f} s")
-    return 0
 
 
 def cmd_demo(args) -> int:

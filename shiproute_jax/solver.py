@@ -473,6 +473,14 @@ class PhaseLog:
     evaluations: int = 0
     first_round_seconds: float = 0.0
     seconds: float = 0.0
+    problem_proposals: np.ndarray | None = None  # (P,) waypoint proposals made by each problem's chains
+
+    def count(self, stats, P: int) -> None:
+        """Add a round's proposals and evaluations, in total and per problem."""
+        self.proposals += int(stats.proposals)
+        self.evaluations += int(stats.evaluations)
+        per_problem = stats.move_proposed.sum(-1).reshape(P, -1).sum(-1).astype(np.int64)
+        self.problem_proposals = per_problem if self.problem_proposals is None else self.problem_proposals + per_problem
 
     def observe(self, state, P: int) -> None:
         energy = np.asarray(state.best_energy).reshape(P, -1)
@@ -561,8 +569,7 @@ def run_phase(
             log.first_round_seconds = elapsed
         else:
             log.seconds += elapsed
-        log.proposals += int(stats.proposals)
-        log.evaluations += int(stats.evaluations)
+        log.count(stats, P)
         ladder = adapt(ladder, stats, settings)
         _record_round(log, stats, ladder, runtime.replicas)
         if readapt_every and (round_index + 1) % readapt_every == 0 and round_index + 1 < rounds:
@@ -651,6 +658,7 @@ class BatchOutcome:
     diagnostics: Diagnostics
     evaluations: int
     candidates: list = None  # per problem, every candidate route (``points[p]`` first), to be chosen exactly
+    problem_proposals: np.ndarray | None = None  # (P,) waypoint proposals each problem's chains made
 
 
 def run_batch(
@@ -736,6 +744,7 @@ def run_batch(
         diagnostics=diagnostics,
         evaluations=diagnostics.proposals + diagnostics.exact_evaluations,
         candidates=candidates,
+        problem_proposals=sum(log.problem_proposals for log in (main, refine) if log.problem_proposals is not None),
     )
 
 

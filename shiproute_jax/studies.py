@@ -1,18 +1,24 @@
-"""Batch studies: many alphas, departures or ensemble members in one compiled batch.
+"""Batch studies: alpha x departure x ensemble-member studies in compiled batches.
 
 Alpha, departure and the member weighting are vmapped axes of the kernel's
 problem batch, not a Python loop: every (initial route, alpha, departure,
 member) combination anneals in the same compiled rounds, and the best family
-is chosen per entry by an exact float64 evaluation.
+is chosen per entry by an exact float64 evaluation. :func:`run_study` takes
+any combination of the three axes (docs/cli.md, ``shiproute sweep``);
+``sweep_alpha``, ``sweep_departure`` and ``sweep_members`` are one-axis
+shortcuts. A study is checked before any work: no axis empty, no value
+repeated, every departure inside the forecast's time range.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from dataclasses import field as dataclass_field
 
 import numpy as np
 
+from .errors import InfeasibleProblemError, ShiprouteError
 from .kernel.route import densify
 from .problem import Problem
 from .solver import best_exact, check_endpoints, default_families, evaluate_exact, preference, run_batch
@@ -20,7 +26,13 @@ from .solver import best_exact, check_endpoints, default_families, evaluate_exac
 
 @dataclass
 class StudyEntry:
-    """The best route found for one value of the studied parameter."""
+    """The best route found for one (alpha, departure, member) of a study.
+
+    ``departure_offset_hours`` is on the field's own time axis (as
+    ``Problem.departure_offset_hours``); ``converged_round`` is the main-phase
+    round at which the best family's chains froze (None: it used its whole
+    budget) and ``proposals`` the waypoint proposals made for it (all families).
+    """
 
     alpha: float
     departure_offset_hours: float
@@ -31,6 +43,8 @@ class StudyEntry:
     family: str
     member: int | None = None  # the ensemble member optimised alone (sweep_members)
     member_S: list | None = None  # the route's cost in every member, for an ensemble problem
+    converged_round: int | None = None
+    proposals: int = 0
 
     def to_json(self) -> dict:
         extra = {}
@@ -47,15 +61,37 @@ class StudyEntry:
             "cost": {k: float(v) for k, v in self.cost.items()},
             "feasible": bool(self.feasible),
             "family": self.family,
+            "converged_round": None if self.converged_round is None else int(self.converged_round),
+            "proposals": int(self.proposals),
         }
 
 
 @dataclass
+class StudyAxes:
+    """The axes a study spans (None: not an axis, the scenario's value holds).
+
+    ``departure_hours`` are hours after the scenario's departure.
+    """
+
+    alphas: list | None = None
+    departure_hours: list | None = None
+    members: list | None = None
+
+    def present(self) -> list[str]:
+        names = (("alpha", self.alphas), ("departure", self.departure_hours), ("member", self.members))
+        return [name for name, values in names if values is not None]
+
+
+@dataclass
 class Study:
+    """Entries in axis order (alpha outermost, then departure, then member), and what the study cost."""
+
     entries: list
     wall_seconds: float
     evaluations: int
     diagnostics: object
+    axes: StudyAxes = dataclass_field(default_factory=StudyAxes)
+    chunks: int = 1
 
     def results_json(self) -> list:
         return [entry.to_json() for entry in self.entries]
@@ -65,62 +101,152 @@ class Study:
         return np.array([[e.cost["T"], e.cost["C"]] for e in self.entries])
 
 
-def _study(problem: Problem, alphas, departures, seed, progress, members=None) -> Study:
-    """``members``: ensemble member indices each optimised alone (one-hot weightings)."""
+# --------------------------------------------------------------------------
+# Checks
+
+
+def check_axis(name: str, values) -> list:
+    """``values`` as a list; an empty axis or a repeated value is refused, naming it."""
+    values = list(values)
+    if not values:
+        raise ShiprouteError(f"study: the {name} axis is empty; give at least one value")
+    seen = set()
+    for value in values:
+        if value in seen:
+            raise ShiprouteError(f"study: {name} {value!r} is given twice; each value of an axis must be distinct")
+        seen.add(value)
+    return values
+
+
+def check_departures(problem: Problem, departure_hours) -> None:
+    """Refuse a departure outside the forecast's time range (hours after the scenario's departure)."""
+    field = problem.field
+    if field.steady:
+        return
+    base = problem.departure_offset_hours
+    first, last = float(field.hours[0]) - base, float(field.hours[-1]) - base
+    for hours in departure_hours:
+        if not first <= hours <= last:
+            raise InfeasibleProblemError(
+                f"{problem.source}: departure {describe_departure(problem, hours)} lies outside the forecast's time "
+                f"range ({describe_departure(problem, first)} to {describe_departure(problem, last)})"
+            )
+
+
+def describe_departure(problem: Problem, hours: float) -> str:
+    """A departure ``hours`` after the scenario's, as a date-time when the scenario has one."""
+    if problem.departure is None:
+        return f"{hours:+g} h"
+    moment = problem.departure + np.timedelta64(int(round(hours * 3600.0)), "s")
+    return str(moment.astype("datetime64[m]"))
+
+
+# --------------------------------------------------------------------------
+# Running
+
+
+def run_study(
+    problem: Problem,
+    alphas=None,
+    departure_hours=None,
+    members=None,
+    seed=None,
+    progress=False,
+    memory_limit: int | None = None,
+) -> Study:
+    """Solve every (alpha, departure, member) of the given axes in one compiled batch.
+
+    ``alphas``: cost weights in [0, 1]; ``departure_hours``: hours after the
+    scenario's departure; ``members``: ensemble member indices, each optimised
+    alone. An axis left None is not studied (the scenario's value holds).
+    ``memory_limit`` (bytes, default: the machine's available memory): a study
+    whose estimate (:func:`study_memory_bytes`) exceeds it is refused.
+    """
+    axes = StudyAxes(
+        alphas=None if alphas is None else check_axis("alpha", [float(a) for a in alphas]),
+        departure_hours=None
+        if departure_hours is None
+        else check_axis("departure", [float(h) for h in departure_hours]),
+        members=None if members is None else check_axis("member", [int(m) for m in members]),
+    )
+    if axes.departure_hours is not None:
+        check_departures(problem, axes.departure_hours)
+    if axes.members is not None:
+        problem = _single_members(problem, axes.members)
+    return _study(problem, axes, seed, progress, memory_limit)
+
+
+def _single_members(problem: Problem, members: list) -> Problem:
+    """The problem whose one-hot member weightings select single members (checked to exist)."""
+    if problem.member_values is None:
+        raise ShiprouteError(f"{problem.source}: a member axis needs a field with a member (or number) dimension")
+    problem = problem.with_ensemble("mean")
+    bad = [m for m in members if not 0 <= m < problem.members]
+    if bad:
+        raise ShiprouteError(
+            f"{problem.source}: ensemble member {bad[0]} does not exist (the field has {problem.members} members)"
+        )
+    return problem
+
+
+def _study(problem: Problem, axes: StudyAxes, seed, progress, memory_limit) -> Study:
     wall = time.perf_counter()
     check_endpoints(problem)
     seed = problem.optimiser.seed if seed is None else int(seed)
     families = default_families(problem)
     initial = [densify(poly, problem.spacing, problem.geometry_object) for _, poly in families]
-    weightings = None if members is None else [np.eye(problem.members)[m] for m in members]
+    alphas = axes.alphas or [problem.alpha]
+    base = problem.departure_offset_hours
+    departures = [base + h for h in axes.departure_hours] if axes.departure_hours is not None else [base]
+    weightings = None if axes.members is None else [np.eye(problem.members)[m] for m in axes.members]
+    n_weightings = 1 if weightings is None else len(weightings)
+    check_memory(problem, initial, len(alphas) * len(departures) * n_weightings, memory_limit)
     outcome = run_batch(
         problem, initial, alphas, departures=departures, seed=seed, progress=progress, member_weights=weightings
     )
-    n_alpha, n_dep, n_w = len(alphas), len(departures), 1 if members is None else len(members)
-    entries = []
-    for a, alpha in enumerate(alphas):
-        for d, departure in enumerate(departures):
-            for w in range(n_w):
-                weights = None if weightings is None else weightings[w]
-                best = None
-                for r, (name, _) in enumerate(families):
-                    p = ((r * n_alpha + a) * n_dep + d) * n_w + w
-                    annealed = best_exact(
-                        problem, outcome.candidates[p], alpha=alpha, departure_offset=departure, member_weights=weights
-                    )
-                    start = evaluate_exact(
-                        problem, initial[r], alpha=alpha, departure_offset=departure, member_weights=weights
-                    )
-                    cost = min((annealed, start), key=preference)
-                    key = preference(cost)
-                    if best is None or key < best[0]:
-                        best = (key, cost, name)
-                _, cost, name = best
-                entries.append(
-                    StudyEntry(
-                        alpha,
-                        departure,
-                        cost.route,
-                        cost.eta_hours,
-                        cost.cost_dict(),
-                        cost.feasible,
-                        name,
-                        member=None if members is None else int(members[w]),
-                        member_S=None if cost.member_S is None else list(cost.member_S),
-                    )
-                )
-    return Study(entries, time.perf_counter() - wall, outcome.evaluations, outcome.diagnostics)
+    combos = [(a, d, w) for a in alphas for d in departures for w in range(n_weightings)]
+    entries = [
+        _entry(problem, outcome, families, initial, index, len(combos), combo, axes, weightings)
+        for index, combo in enumerate(combos)
+    ]
+    return Study(entries, time.perf_counter() - wall, outcome.evaluations, outcome.diagnostics, axes)
+
+
+def _entry(problem, outcome, families, initial, index, n_combos, combo, axes, weightings) -> StudyEntry:
+    """The best family's exact route for combination ``index`` of the batch (problems are route-major)."""
+    alpha, departure, w = combo
+    weights = None if weightings is None else weightings[w]
+    options = dict(alpha=alpha, departure_offset=departure, member_weights=weights)
+    best = None
+    for r, (name, _) in enumerate(families):
+        p = r * n_combos + index
+        annealed = best_exact(problem, outcome.candidates[p], **options)
+        cost = min((annealed, evaluate_exact(problem, initial[r], **options)), key=preference)
+        if best is None or preference(cost) < preference(best[1]):
+            best = (p, cost, name)
+    p, cost, name = best
+    return StudyEntry(
+        alpha,
+        departure,
+        cost.route,
+        cost.eta_hours,
+        cost.cost_dict(),
+        cost.feasible,
+        name,
+        member=None if axes.members is None else int(axes.members[w]),
+        member_S=None if cost.member_S is None else list(cost.member_S),
+        proposals=int(sum(outcome.problem_proposals[r * n_combos + index] for r in range(len(families)))),
+    )
 
 
 def sweep_alpha(problem: Problem, alphas, seed=None, progress=False) -> Study:
     """Solve ``problem`` for every alpha in one compiled batch (the Pareto front)."""
-    return _study(problem, [float(a) for a in alphas], [problem.departure_offset_hours], seed, progress)
+    return run_study(problem, alphas=alphas, seed=seed, progress=progress)
 
 
 def sweep_departure(problem: Problem, departure_hours, seed=None, progress=False) -> Study:
     """Solve ``problem`` for departures ``departure_hours`` after the scenario's, in one batch."""
-    offsets = [problem.departure_offset_hours + float(h) for h in departure_hours]
-    return _study(problem, [problem.alpha], offsets, seed, progress)
+    return run_study(problem, departure_hours=departure_hours, seed=seed, progress=progress)
 
 
 def sweep_members(problem: Problem, members=None, seed=None, progress=False) -> Study:
@@ -130,16 +256,66 @@ def sweep_members(problem: Problem, members=None, seed=None, progress=False) -> 
     is that route's cost in every member, so the spread of the optimum over
     the ensemble can be read off. Needs a field with a member dimension.
     """
-    from .errors import ShiprouteError
-
     if problem.member_values is None:
         raise ShiprouteError(f"{problem.source}: sweep_members needs a field with a member (or number) dimension")
-    problem = problem.with_ensemble("mean")  # one-hot weightings of the mean select single members
-    count = problem.members
-    members = list(range(count)) if members is None else [int(m) for m in members]
-    bad = [m for m in members if not 0 <= m < count]
-    if bad:
+    members = list(range(problem.with_ensemble("mean").members)) if members is None else members
+    return run_study(problem, members=members, seed=seed, progress=progress)
+
+
+# --------------------------------------------------------------------------
+# Memory
+
+# Floats held per waypoint slot of one chain: its route, its best route and
+# per-leg facts (lengths, tangents, times, shortfall), plus the working copies
+# of a round (proposal, pieces, samples), which scale with Q pieces x M members.
+_FLOATS_PER_WAYPOINT = 24
+_FLOATS_PER_PIECE = 16
+# The JAX runtime, compiled rounds and host-side results, measured (bytes).
+_BASELINE_BYTES = 600 * 2**20
+
+
+def check_memory(problem: Problem, initial: list, combinations: int, limit: int | None) -> None:
+    """Refuse a study whose memory estimate exceeds ``limit`` (default: the available memory), naming both."""
+    from .solver import working_capacity
+
+    capacity = working_capacity(problem, [route.shape[0] for route in initial])
+    problems = len(initial) * combinations
+    need = study_memory_bytes(problem, problems, capacity)
+    limit = available_memory_bytes() if limit is None else int(limit)
+    if need > limit:
         raise ShiprouteError(
-            f"{problem.source}: ensemble member {bad[0]} does not exist (the field has {count} members)"
+            f"study: its memory estimate is {format_bytes(need)} ({problems} problems = {len(initial)} initial "
+            f"route(s) x {combinations} combinations, {capacity} waypoints each), above the limit of "
+            f"{format_bytes(limit)}; study fewer values at once"
         )
-    return _study(problem, [problem.alpha], [problem.departure_offset_hours], seed, progress, members=members)
+
+
+def study_memory_bytes(problem: Problem, problems: int, capacity: int) -> int:
+    """Estimated peak memory (bytes) of annealing ``problems`` batch problems of ``capacity`` waypoints."""
+    opt = problem.optimiser
+    slots = problems * opt.replicas * opt.temperatures
+    per_waypoint = _FLOATS_PER_WAYPOINT + _FLOATS_PER_PIECE * problem.samples_per_leg * max(problem.members, 1)
+    field = np.asarray(problem.field.values).size * max(problem.members, 1)
+    return int(_BASELINE_BYTES + 4 * (slots * capacity * per_waypoint + 2 * field))
+
+
+def available_memory_bytes() -> int:
+    """Memory this process may still take: MemAvailable (Linux), else physical memory."""
+    try:
+        with open("/proc/meminfo") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    import os
+
+    return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+
+
+def format_bytes(count: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
+        if abs(count) < 1024 or unit == "TiB":
+            return f"{count:.0f} {unit}" if unit == "B" else f"{count:.1f} {unit}"
+        count /= 1024.0
+    return f"{count:.1f} TiB"
