@@ -35,6 +35,8 @@ from .kernel.tempering import (
     Schedule,
     adapt,
     build_chains,
+    converged,
+    freeze_ladder,
     global_barrier,
     init_ladder,
     init_state,
@@ -46,6 +48,10 @@ from .problem import Problem, warn_if_ill_posed
 
 FINISH_CANDIDATES = 3  # routes (best first, from distinct seeds) polished against the exact coast
 FINISH_WITHIN = 1.03  # ... if within 3 % of the best
+# With per-problem budgets, a problem converges once its best has stalled for
+# this many rounds (at most the optimiser's patience): later main-phase gains
+# are ~1e-5 relative, which the refinement and polish that follow make anyway.
+BUDGET_PATIENCE = 2
 LAND_WEIGHT = 10.0  # energy per nm of missing provable clearance, in cost scales per waypoint spacing
 
 
@@ -337,17 +343,19 @@ class Batch:
         return len(self.combos)
 
 
-def build_batch(problem: Problem, initial, alphas, departures=None, member_weights=None, problem_ids=None) -> Batch:
-    """Enumerate the problems and lay out their routes and cost parameters."""
+def build_batch(
+    problem: Problem, initial, alphas, departures=None, member_weights=None, problem_ids=None, combos=None
+) -> Batch:
+    """Enumerate the problems and lay out their routes and cost parameters.
+
+    ``combos`` (optional) lists ``(alpha, departure, weighting index)``
+    triples to use instead of the product of the three axes.
+    """
     departures = [problem.departure_offset_hours] if departures is None else list(departures)
     weightings = [problem.weights()] if member_weights is None else [np.asarray(w, np.float64) for w in member_weights]
-    combos = [
-        (r, float(a), float(d), w)
-        for r in range(len(initial))
-        for a in alphas
-        for d in departures
-        for w in range(len(weightings))
-    ]
+    if combos is None:
+        combos = [(a, d, w) for a in alphas for d in departures for w in range(len(weightings))]
+    combos = [(r, float(a), float(d), w) for r in range(len(initial)) for a, d, w in combos]
     P = len(combos)
     capacity = working_capacity(problem, [p.shape[0] for p in initial])
     padded = [pad_route(p, capacity) for p in initial]
@@ -474,6 +482,7 @@ class PhaseLog:
     first_round_seconds: float = 0.0
     seconds: float = 0.0
     problem_proposals: np.ndarray | None = None  # (P,) waypoint proposals made by each problem's chains
+    converged_round: np.ndarray | None = None  # (P,) the round after which each problem froze (-1: never)
 
     def count(self, stats, P: int) -> None:
         """Add a round's proposals and evaluations, in total and per problem."""
@@ -515,7 +524,9 @@ class Progress:
             self.bar.close()
 
 
-def _schedule(runtime: Runtime, ladder: Ladder, opt, max_leg_nm: float, min_leg_nm: float = 0.0) -> Schedule:
+def _schedule(
+    runtime: Runtime, ladder: Ladder, opt, max_leg_nm: float, min_leg_nm: float = 0.0, active=None
+) -> Schedule:
     put = lambda a: runtime.placement.by_group(jnp.asarray(np.asarray(a, np.float32)))  # noqa: E731
     return Schedule(
         temperature=put(ladder.temperature),
@@ -525,68 +536,92 @@ def _schedule(runtime: Runtime, ladder: Ladder, opt, max_leg_nm: float, min_leg_
         bump_fraction=np.float32(opt.bump_fraction),
         max_leg_nm=np.float32(max_leg_nm),
         min_leg_nm=np.float32(min_leg_nm),
+        active=None if active is None else runtime.placement.by_group(jnp.asarray(runtime.groups(active))),
     )
 
 
-def run_phase(
-    state,
-    ladder: Ladder,
-    context: Context,
-    runtime: Runtime,
-    opt,
-    rounds: int,
-    max_leg_nm: float,
-    progress: Progress,
-    log: PhaseLog,
-    readapt_every: int = 0,
-    patience: int = 0,
-    min_leg_nm: float = 0.0,
-):
-    """``rounds`` compiled rounds, each followed by the host-side :func:`~kernel.tempering.adapt`.
+@dataclass(frozen=True)
+class PhasePlan:
+    """How one phase runs: its budget, its leg limits, when to re-adapt waypoints and when to stop.
 
-    Every ``readapt_every`` rounds the paper's split/merge rule is applied to
-    every chain; with ``patience`` the phase stops once every problem's best
-    has stalled (``kernel.tempering.stalled``); sweeps never shorten a leg
-    below ``min_leg_nm``.
+    ``patience``: the phase stops once every problem's best has stalled
+    (``kernel.tempering.stalled``); with ``budgets`` each problem stops on its
+    own once it has converged (``kernel.tempering.converged`` over
+    ``min(patience, BUDGET_PATIENCE)`` rounds): its chains and ladder freeze,
+    its proposals stop counting, and the phase ends when every problem has.
+    Frozen chains still occupy their vmapped lanes, so the wall time falls
+    only once the whole batch has converged.
+    """
+
+    rounds: int
+    max_leg_nm: float
+    min_leg_nm: float = 0.0
+    readapt_every: int = 0
+    patience: int = 0
+    budgets: bool = False
+
+
+def run_phase(
+    state, ladder: Ladder, context: Context, runtime: Runtime, opt, plan: PhasePlan, progress: Progress, log: PhaseLog
+):
+    """``plan.rounds`` compiled rounds, each followed by the host-side :func:`~kernel.tempering.adapt`.
+
+    Every ``plan.readapt_every`` rounds the paper's split/merge rule is
+    applied to every chain; sweeps never shorten a leg below
+    ``plan.min_leg_nm``. See :class:`PhasePlan` for when it stops.
     """
     P = state.best_energy.shape[0] // runtime.replicas
     settings = AdaptSettings(runtime.replicas, runtime.spacing, opt.cooling, opt.adapt_ladder, opt.t_hot / opt.t_cold)
-    kernel = opt.kernel()
     log.observe(state, P)
-    for round_index in range(rounds):
-        started = time.perf_counter()
-        state, stats = tempering_round(
-            state,
-            _schedule(runtime, ladder, opt, max_leg_nm, min_leg_nm),
-            context,
-            kernel,
-            runtime.model,
-            runtime.has_land,
-        )
-        stats = jax.tree_util.tree_map(np.asarray, stats)
-        elapsed = time.perf_counter() - started
-        if round_index == 0:
-            log.first_round_seconds = elapsed
-        else:
-            log.seconds += elapsed
+    log.converged_round = np.full(P, -1, np.int32)
+    active = np.ones(P, bool) if plan.budgets else None
+    for round_index in range(plan.rounds):
+        schedule = _schedule(runtime, ladder, opt, plan.max_leg_nm, plan.min_leg_nm, active)
+        state, stats = _timed_round(state, schedule, context, opt.kernel(), runtime, log, round_index == 0)
         log.count(stats, P)
-        ladder = adapt(ladder, stats, settings)
+        adapted = adapt(ladder, stats, settings)
+        ladder = adapted if active is None else freeze_ladder(adapted, ladder, runtime.groups(active))
         _record_round(log, stats, ladder, runtime.replicas)
-        if readapt_every and (round_index + 1) % readapt_every == 0 and round_index + 1 < rounds:
-            chains = build_chains(
-                state.chains.points,
-                state.chains.count,
-                np.float32(runtime.spacing),
-                context,
-                runtime.model,
-                runtime.has_land,
-            )
-            state = replace_chains(state, chains)
+        if plan.readapt_every and (round_index + 1) % plan.readapt_every == 0 and round_index + 1 < plan.rounds:
+            state = _readapt(state, context, runtime)
         log.observe(state, P)
         progress.update(log.best_S[-1])
-        if stalled(log.best_energy, patience, rounds // 3):
+        if active is not None:
+            active = _still_active(log, state, active, plan, round_index + 1)
+        if stalled(log.best_energy, plan.patience, plan.rounds // 3) or (active is not None and not active.any()):
             break
     return state, ladder
+
+
+def _timed_round(state, schedule, context, kernel, runtime: Runtime, log: PhaseLog, first: bool):
+    """One compiled round, its statistics as NumPy; the first round's time (compilation) is kept apart."""
+    started = time.perf_counter()
+    state, stats = tempering_round(state, schedule, context, kernel, runtime.model, runtime.has_land)
+    stats = jax.tree_util.tree_map(np.asarray, stats)
+    elapsed = time.perf_counter() - started
+    if first:
+        log.first_round_seconds = elapsed
+    else:
+        log.seconds += elapsed
+    return state, stats
+
+
+def _readapt(state, context: Context, runtime: Runtime):
+    """Every chain under the paper's split/merge rule, each slot keeping its best route."""
+    chains = build_chains(
+        state.chains.points, state.chains.count, np.float32(runtime.spacing), context, runtime.model, runtime.has_land
+    )
+    return replace_chains(state, chains)
+
+
+def _still_active(log: PhaseLog, state, active, plan: PhasePlan, rounds_run: int):
+    """``active`` less the problems that converged this round (their round is logged)."""
+    P = active.shape[0]
+    replica_best = np.asarray(state.best_energy).reshape(P, -1, state.best_energy.shape[-1]).min(-1)
+    patience = min(plan.patience, BUDGET_PATIENCE)
+    done = converged(log.best_energy, replica_best, patience, plan.rounds // 3) & active
+    log.converged_round[done] = rounds_run
+    return active & ~done
 
 
 def _record_round(log: PhaseLog, stats, ladder: Ladder, replicas: int) -> None:
@@ -659,6 +694,7 @@ class BatchOutcome:
     evaluations: int
     candidates: list = None  # per problem, every candidate route (``points[p]`` first), to be chosen exactly
     problem_proposals: np.ndarray | None = None  # (P,) waypoint proposals each problem's chains made
+    converged_round: np.ndarray | None = None  # (P,) main-phase round after which each problem froze (-1: never)
 
 
 def run_batch(
@@ -671,73 +707,36 @@ def run_batch(
     progress=False,
     problem_ids=None,
     member_weights=None,
+    budgets=False,
+    combos=None,
 ) -> BatchOutcome:
     """Anneal every (initial route, alpha, departure, member weighting) combination in one compiled batch.
 
     ``initial`` holds unpadded ``(n, 2)`` polylines at waypoint spacing;
     ``member_weights`` (ensemble problems only) lists ``(M,)`` weightings of
-    the members, one batch entry each. ``config`` overrides the problem's
-    optimiser settings. See :class:`Batch` for the order of the problems.
+    the members, one batch entry each; ``combos`` may list the
+    ``(alpha, departure, weighting index)`` triples instead of their full
+    product. ``config`` overrides the problem's optimiser settings. With
+    ``budgets`` each problem stops drawing work once it has converged
+    (:class:`PhasePlan`); without, the batch runs as one. See :class:`Batch`
+    for the order of the problems.
     """
     opt = config or problem.optimiser
-    batch = build_batch(problem, initial, alphas, departures, member_weights, problem_ids)
+    batch = build_batch(problem, initial, alphas, departures, member_weights, problem_ids, combos)
     runtime = runtime_for(problem, batch)
-    P, spacing = batch.size, runtime.spacing
-    state, context, scale = start_state(problem, batch, runtime, stream_keys(seed, batch.ids, runtime.replicas, 0))
-    ladder = init_ladder(scale, runtime.levels, opt.t_cold, opt.t_hot, spacing)
-    refine_rounds = opt.refine_rounds if opt.adapt_waypoints else 0
-    bar = Progress(opt.rounds + refine_rounds, progress)
     main, refine = PhaseLog(), PhaseLog()
-    # Moves may stretch a leg to 3 L_d so the split rule (above 2 L_d) can fire.
-    state, ladder = run_phase(
-        state,
-        ladder,
-        context,
-        runtime,
-        opt,
-        opt.rounds,
-        3.0 * spacing,
-        bar,
-        main,
-        readapt_every=4 if opt.adapt_waypoints else 0,
-        patience=opt.patience,
-    )
-    draft = best_routes(state, P, spacing, runtime.model)
-    if refine_rounds:
-        # Refinement: every chain restarts from its problem's best route split
-        # to 2 L_d, and no leg may exceed 2 L_d any more: the kernel ends by
-        # optimising exactly the routes that can be reported.
-        weights = np.asarray(context.params.land_weight).reshape(P, -1)[:, 0]
-        state, context, _ = start_state(
-            problem, batch, runtime, stream_keys(seed, batch.ids, runtime.replicas, 1), draft[0], draft[1], weights
-        )
-        refine.best_S.append(main.best_S[-1])
-        state, ladder = run_phase(
-            state, ladder, context, runtime, opt, refine_rounds, 2.0 * spacing, bar, refine, min_leg_nm=0.5 * spacing
-        )
-    bar.close()
-    finals = [best_routes(state, P, spacing, runtime.model)] + ([draft] if refine_rounds else [])
+    state, context, finals = _anneal(problem, batch, runtime, opt, seed, progress, budgets, (main, refine))
     points = np.concatenate([f[0] for f in finals])
     counts = np.concatenate([f[1] for f in finals])
-    energies = finals[0][2]
-    polish_seconds, polish_evaluations = 0.0, 0
+    energies, polish_seconds, polish_evaluations = finals[0][2], 0.0, 0
     if opt.polish and opt.polish_steps > 0:
         started = time.perf_counter()
-        weights = np.asarray(context.params.land_weight).reshape(P, -1)[:, 0]
-        stacked = jax.tree_util.tree_map(
-            lambda a: np.concatenate([np.asarray(a)] * len(finals)), batch.params._replace(land_weight=weights)
-        )
-        points, polished_energy = polish_candidates(points, counts, stacked, runtime, context, opt)
-        energies = polished_energy[:P]
+        points, energies = _polish_finals(batch, runtime, context, opt, points, counts, len(finals))
         polish_seconds = time.perf_counter() - started
-        polish_evaluations = len(finals) * P * opt.polish_steps * 2
+        polish_evaluations = len(finals) * batch.size * opt.polish_steps * 2
+    refine_rounds = opt.refine_rounds if opt.adapt_waypoints else 0
     diagnostics = _diagnostics(main, refine, state, refine_rounds, polish_seconds, polish_evaluations)
-    candidates = []
-    for p, (r, *_) in enumerate(batch.combos):
-        routes = [points[c * P + p, : int(counts[c * P + p])].astype(np.float64) for c in range(len(finals))]
-        for route in routes:
-            route[0], route[-1] = initial[r][0], initial[r][-1]  # start and end exact
-        candidates.append(routes)
+    candidates = _candidates(batch, points, counts, len(finals))
     return BatchOutcome(
         points=[c[0] for c in candidates],
         energies=energies,
@@ -745,7 +744,61 @@ def run_batch(
         evaluations=diagnostics.proposals + diagnostics.exact_evaluations,
         candidates=candidates,
         problem_proposals=sum(log.problem_proposals for log in (main, refine) if log.problem_proposals is not None),
+        converged_round=main.converged_round,
     )
+
+
+def _anneal(problem: Problem, batch: Batch, runtime: Runtime, opt, seed, progress, budgets, logs):
+    """The main phase, then the refinement; returns ``(state, context, finals)``.
+
+    ``finals`` lists ``(points, counts, energies)`` of each problem's best
+    route: after the refinement first, then the main phase's draft.
+    """
+    P, spacing = batch.size, runtime.spacing
+    main, refine = logs
+    state, context, scale = start_state(problem, batch, runtime, stream_keys(seed, batch.ids, runtime.replicas, 0))
+    ladder = init_ladder(scale, runtime.levels, opt.t_cold, opt.t_hot, spacing)
+    refine_rounds = opt.refine_rounds if opt.adapt_waypoints else 0
+    bar = Progress(opt.rounds + refine_rounds, progress)
+    # Moves may stretch a leg to 3 L_d so the split rule (above 2 L_d) can fire.
+    plan = PhasePlan(opt.rounds, 3.0 * spacing, 0.0, 4 if opt.adapt_waypoints else 0, opt.patience, budgets)
+    state, ladder = run_phase(state, ladder, context, runtime, opt, plan, bar, main)
+    draft = best_routes(state, P, spacing, runtime.model)
+    if refine_rounds:
+        # Refinement: every chain restarts from its problem's best route split
+        # to 2 L_d, and no leg may exceed 2 L_d any more: the kernel ends by
+        # optimising exactly the routes that can be reported.
+        weights = np.asarray(context.params.land_weight).reshape(P, -1)[:, 0]
+        keys = stream_keys(seed, batch.ids, runtime.replicas, 1)
+        state, context, _ = start_state(problem, batch, runtime, keys, draft[0], draft[1], weights)
+        refine.best_S.append(main.best_S[-1])
+        plan = PhasePlan(refine_rounds, 2.0 * spacing, 0.5 * spacing)
+        state, ladder = run_phase(state, ladder, context, runtime, opt, plan, bar, refine)
+    bar.close()
+    finals = [best_routes(state, P, spacing, runtime.model)] + ([draft] if refine_rounds else [])
+    return state, context, finals
+
+
+def _polish_finals(batch: Batch, runtime: Runtime, context: Context, opt, points, counts, n_finals: int):
+    """Every final route polished; returns the routes and the polished energies of the first ``P``."""
+    P = batch.size
+    weights = np.asarray(context.params.land_weight).reshape(P, -1)[:, 0]
+    stacked = jax.tree_util.tree_map(
+        lambda a: np.concatenate([np.asarray(a)] * n_finals), batch.params._replace(land_weight=weights)
+    )
+    points, polished_energy = polish_candidates(points, counts, stacked, runtime, context, opt)
+    return points, polished_energy[:P]
+
+
+def _candidates(batch: Batch, points, counts, n_finals: int) -> list:
+    """Per problem, its final routes as float64 with the exact start and end."""
+    P, candidates = batch.size, []
+    for p, (r, *_) in enumerate(batch.combos):
+        routes = [points[c * P + p, : int(counts[c * P + p])].astype(np.float64) for c in range(n_finals)]
+        for route in routes:
+            route[0], route[-1] = batch.initial[r][0], batch.initial[r][-1]  # start and end exact
+        candidates.append(routes)
+    return candidates
 
 
 def _diagnostics(

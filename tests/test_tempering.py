@@ -138,3 +138,50 @@ def test_metropolis_accepts_with_probability_exp_minus_delta_over_t(delta_over_t
     assert not bool(metropolis(jnp.float32(0.0), jnp.float32(np.inf), temperature))
     assert not bool(metropolis(jnp.float32(0.5), jnp.float32(np.nan), temperature))
     assert bool(metropolis(jnp.float32(0.999), jnp.float32(-1e-6), temperature))
+
+
+def test_converged_needs_a_stall_within_float32_resolution_and_agreeing_replicas():
+    tol = tempering.CONVERGED_TOLERANCE
+    assert 1e-6 < tol < 1e-5  # 64 float32 ulps
+    history = [np.array([2.0, 2.0, 2.0, np.inf])] + [np.array([1.0, 1.0, 1.0 - 0.1 * r, np.inf]) for r in range(1, 6)]
+    history[-1] = np.array([1.0 - 0.5 * tol, 1.0, 0.5, np.inf])  # problem 0 gains less than the tolerance
+    replicas = np.array([[1.0, 1.0], [1.0, 1.0 + 10 * tol], [0.5, 0.5], [np.inf, np.inf]])
+    done = tempering.converged(history, replicas, patience=2, min_rounds=3)
+    # 0: stalled, replicas agree; 1: replicas disagree; 2: still falling; 3: no finite best yet.
+    assert done.tolist() == [True, False, False, False]
+    assert not tempering.converged(history[:3], replicas, patience=2, min_rounds=3).any()  # too early
+    assert not tempering.converged(history, replicas, patience=0, min_rounds=3).any()  # patience 0: never
+
+
+def test_a_frozen_problem_stands_still_and_draws_no_work():
+    from shiproute_jax.solver import _schedule, build_batch, runtime_for, start_state, stream_keys
+
+    problem = _problem()
+    batch = build_batch(problem, _initial(problem), [0.7, 0.9])
+    runtime = runtime_for(problem, batch)
+    state, context, scale = start_state(problem, batch, runtime, stream_keys(0, batch.ids, 1, 0))
+    ladder = tempering.init_ladder(scale, runtime.levels, 1e-5, 3e-2, runtime.spacing)
+    schedule = _schedule(runtime, ladder, SMALL, 30.0, 0.0, np.array([True, False]))
+    after, stats = tempering.tempering_round(state, schedule, context, SMALL.kernel(), runtime.model, False)
+    np.testing.assert_array_equal(np.asarray(after.chains.points[1]), np.asarray(state.chains.points[1]))
+    np.testing.assert_array_equal(np.asarray(after.level[1]), np.asarray(state.level[1]))
+    assert not np.array_equal(np.asarray(after.chains.points[0]), np.asarray(state.chains.points[0]))
+    moved = np.asarray(stats.move_proposed)
+    assert moved[1].sum() == 0 and moved[0].sum() > 0 and float(stats.proposals) == moved[0].sum()
+
+
+def test_per_problem_budgets_save_work_and_do_not_depend_on_the_batch():
+    config = SMALL.replace(rounds=12, steps_per_round=10, patience=5)
+    problem = _problem(optimiser=config)
+    initial = _initial(problem)
+    full = run_batch(problem, initial, [0.6, 0.9], seed=3, problem_ids=[0, 1])
+    budget = run_batch(problem, initial, [0.6, 0.9], seed=3, problem_ids=[0, 1], budgets=True)
+    alone = run_batch(problem, initial, [0.9], seed=3, problem_ids=[1], budgets=True)
+    assert (full.converged_round == -1).all() and (budget.converged_round > 0).any()
+    assert budget.problem_proposals.sum() < full.problem_proposals.sum()
+    frozen = budget.converged_round > 0
+    assert (budget.problem_proposals[frozen] < full.problem_proposals[frozen]).all()
+    np.testing.assert_allclose(np.asarray(budget.energies), np.asarray(full.energies), rtol=1e-3)
+    # A problem's budget is its own: alone it converges at the same round, to the same route.
+    assert alone.converged_round[0] == budget.converged_round[1]
+    np.testing.assert_allclose(alone.points[0], budget.points[1], rtol=0, atol=1e-4)

@@ -57,6 +57,7 @@ class Schedule(NamedTuple):
     bump_fraction: jax.Array  # ()
     max_leg_nm: jax.Array  # () the paper's split limit 2 L_d; longer legs are refused
     min_leg_nm: jax.Array = 0.0  # () the merge limit L_d / 2 in the refinement: sweeps never shorten a leg below it
+    active: jax.Array | None = None  # (G,) bool: groups still drawing work (None: all; a frozen group stands still)
 
 
 class TemperingState(NamedTuple):
@@ -160,17 +161,53 @@ def _step(
 ):
     state, stats = carry
     step_index = inputs
-    chains = state.chains
     G, K = state.level.shape
-    temperature = _take_level(schedule.temperature, state.level)
-    step_nm = _take_level(schedule.step_nm, state.level)
-    bump_nm = _take_level(schedule.bump_nm, state.level)
     # Each chain and each group draws from its own stream, so a problem's
     # result does not depend on what else shares the batch.
     n_local = 2 if config.move == "sweep" else config.single_moves_per_step
     n_keys = 1 + n_local + config.bumps_per_step
     chain_keys = jax.vmap(jax.vmap(lambda k: jax.random.split(k, n_keys)))(state.chain_keys)
     group_keys = jax.vmap(lambda k: jax.random.split(k, 2))(state.group_keys)
+    chains, counts = _explore(chain_keys, state, schedule, context, config, model, has_land)
+    level, rejection, attempts = jax.vmap(swap_group, in_axes=(0, 0, 0, 0, None))(
+        group_keys[:, 1], chains.energy, state.level, schedule.temperature, step_index % 2
+    )
+    active = schedule.active
+    if active is not None:
+        # A frozen problem keeps its chains and levels, and its proposals do not count.
+        chains = jax.tree_util.tree_map(lambda new, old: _where_groups(active, new, old), chains, state.chains)
+        level = jnp.where(active[:, None], level, state.level)
+        counts = [c * active[:, None] for c in counts]
+        rejection, attempts = rejection * active[:, None], attempts * active[:, None]
+    last_extreme, trips = _update_trips(level, state.last_extreme, state.round_trips, K)
+    state = _record_best(
+        state._replace(
+            chain_keys=chain_keys[:, :, 0],
+            group_keys=group_keys[:, 0],
+            level=level,
+            last_extreme=last_extreme,
+            round_trips=trips,
+        ),
+        chains,
+    )
+    groups = G if active is None else jnp.sum(active)
+    evaluations = groups * K * (n_local + config.bumps_per_step)
+    return (state, _accumulate(stats, state.level, counts, rejection, attempts, evaluations, K)), None
+
+
+def _where_groups(active, new, old):
+    """``new`` in the groups that are ``active[(G,)]``, ``old`` elsewhere (any trailing shape)."""
+    return jnp.where(active.reshape(active.shape + (1,) * (new.ndim - 1)), new, old)
+
+
+def _explore(chain_keys, state: TemperingState, schedule: Schedule, context, config, model, has_land):
+    """The step's local moves on every chain: ``(chains, [accepted, proposed, bump accepted, bump proposed])``."""
+    chains = state.chains
+    temperature = _take_level(schedule.temperature, state.level)
+    step_nm = _take_level(schedule.step_nm, state.level)
+    bump_nm = _take_level(schedule.bump_nm, state.level)
+    G, K = state.level.shape
+    n_local = 2 if config.move == "sweep" else config.single_moves_per_step
 
     def repeat(move, knob, first_key, times, chains):
         """Apply ``move`` ``times`` times (a loop, so it compiles once)."""
@@ -185,53 +222,30 @@ def _step(
         zeros = jnp.zeros((G, K), jnp.int32)
         return jax.lax.fori_loop(0, times, body, (chains, zeros, zeros))
 
+    common = dict(max_leg=schedule.max_leg_nm, model=model, has_land=has_land)
     if config.move == "sweep":
-        sweep = functools.partial(
-            _sweep,
-            guided=schedule.guided_fraction,
-            max_leg=schedule.max_leg_nm,
-            min_leg=schedule.min_leg_nm,
-            model=model,
-            has_land=has_land,
-        )
-        chains, accepted, proposed = repeat(sweep, step_nm, 1, 2, chains)
+        local = functools.partial(_sweep, guided=schedule.guided_fraction, min_leg=schedule.min_leg_nm, **common)
     else:
-        single = functools.partial(
-            _single, guided=schedule.guided_fraction, max_leg=schedule.max_leg_nm, model=model, has_land=has_land
-        )
-        chains, accepted, proposed = repeat(single, step_nm, 1, n_local, chains)
-    exact = n_local
-    bump = functools.partial(
-        _bump, probability=schedule.bump_fraction, max_leg=schedule.max_leg_nm, model=model, has_land=has_land
-    )
+        local = functools.partial(_single, guided=schedule.guided_fraction, **common)
+    chains, accepted, proposed = repeat(local, step_nm, 1, n_local, chains)
+    bump = functools.partial(_bump, probability=schedule.bump_fraction, **common)
     chains, bump_acc, bump_prop = repeat(bump, bump_nm, 1 + n_local, config.bumps_per_step, chains)
+    return chains, [accepted, proposed, bump_acc, bump_prop]
 
-    level, rejection, attempts = jax.vmap(swap_group, in_axes=(0, 0, 0, 0, None))(
-        group_keys[:, 1], chains.energy, state.level, schedule.temperature, step_index % 2
-    )
-    last_extreme, trips = _update_trips(level, state.last_extreme, state.round_trips, K)
 
-    state = _record_best(
-        state._replace(
-            chain_keys=chain_keys[:, :, 0],
-            group_keys=group_keys[:, 0],
-            level=level,
-            last_extreme=last_extreme,
-            round_trips=trips,
-        ),
-        chains,
-    )
-    stats = RoundStats(
-        move_accepted=stats.move_accepted + _per_level(state.level, accepted, K),
-        move_proposed=stats.move_proposed + _per_level(state.level, proposed, K),
-        bump_accepted=stats.bump_accepted + _per_level(state.level, bump_acc, K),
-        bump_proposed=stats.bump_proposed + _per_level(state.level, bump_prop, K),
+def _accumulate(stats: RoundStats, level, counts, rejection, attempts, evaluations, K) -> RoundStats:
+    """``stats`` plus one step's counts, per level held after the swap."""
+    accepted, proposed, bump_acc, bump_prop = counts
+    return RoundStats(
+        move_accepted=stats.move_accepted + _per_level(level, accepted, K),
+        move_proposed=stats.move_proposed + _per_level(level, proposed, K),
+        bump_accepted=stats.bump_accepted + _per_level(level, bump_acc, K),
+        bump_proposed=stats.bump_proposed + _per_level(level, bump_prop, K),
         swap_rejection=stats.swap_rejection + rejection,
         swap_attempts=stats.swap_attempts + attempts,
         proposals=stats.proposals + jnp.sum(proposed).astype(jnp.float32),
-        evaluations=stats.evaluations + jnp.float32(G * K * (exact + config.bumps_per_step)),
+        evaluations=stats.evaluations + jnp.asarray(evaluations, jnp.float32),
     )
-    return (state, stats), None
 
 
 def _record_best(state: TemperingState, chains: Chain) -> TemperingState:
@@ -441,3 +455,41 @@ def stalled(history, patience: int, min_rounds: int) -> bool:
         return False
     gain = np.where(np.isfinite(then), then - now, np.inf)
     return bool(np.all(gain <= 1e-7 * np.maximum(np.abs(now), 1e-12)))
+
+
+# A float32 energy is a sum over some hundred pieces, each rounded to 2^-24
+# relative: gains below about 64 ulps (7.6e-6 relative) are rounding noise, not
+# progress, and a problem whose best moves by less has converged.
+CONVERGED_TOLERANCE = 64 * float(np.finfo(np.float32).eps)
+
+
+def converged(history, replica_best, patience: int, min_rounds: int, tolerance: float = CONVERGED_TOLERANCE):
+    """Per problem: its best has stalled and its replicas agree, within ``tolerance`` relative.
+
+    ``history`` lists each round's ``(P,)`` best energies (as for
+    :func:`stalled`); ``replica_best[(P, R)]`` is each replica's best now.
+    Stalled means no gain above ``tolerance`` over the last ``patience``
+    rounds; nothing converges before ``min_rounds`` rounds, without patience,
+    or without a finite best. Returns a ``(P,)`` bool array.
+    """
+    replica_best = np.asarray(replica_best)
+    P = replica_best.shape[0]
+    if patience <= 0 or len(history) <= max(patience, min_rounds):
+        return np.zeros(P, bool)
+    then, now = np.asarray(history[-1 - patience]), np.asarray(history[-1])
+    size = np.maximum(np.abs(now), 1e-12)
+    with np.errstate(invalid="ignore"):  # inf - inf: no finite best yet, judged by isfinite(now)
+        gain = np.where(np.isfinite(then), then - now, np.inf)
+        spread = replica_best.max(-1) - replica_best.min(-1)
+    return np.isfinite(now) & (gain <= tolerance * size) & (spread <= tolerance * size)
+
+
+def freeze_ladder(adapted: Ladder, previous: Ladder, active_groups) -> Ladder:
+    """``adapted`` in the groups that are active, ``previous`` in frozen ones (they stand still)."""
+    keep = np.asarray(active_groups, bool)[:, None]
+    return Ladder(
+        np.where(keep, adapted.relative, previous.relative),
+        adapted.scale,
+        np.where(keep, adapted.step_nm, previous.step_nm),
+        np.where(keep, adapted.bump_nm, previous.bump_nm),
+    )
