@@ -3,7 +3,9 @@
 Alpha, departure and the member weighting are vmapped axes of the kernel's
 problem batch, not a Python loop: every (initial route, alpha, departure,
 member) combination anneals in the same compiled rounds, and the best family
-is chosen per entry by an exact float64 evaluation. :func:`run_study` takes
+is chosen per entry by an exact float64 evaluation. Each problem stops
+drawing work once it has converged (``solver.PhasePlan``), and a study larger
+than memory is streamed in chunks. :func:`run_study` takes
 any combination of the three axes (docs/cli.md, ``shiproute sweep``);
 ``sweep_alpha``, ``sweep_departure`` and ``sweep_members`` are one-axis
 shortcuts. A study is checked before any work: no axis empty, no value
@@ -153,6 +155,7 @@ def run_study(
     seed=None,
     progress=False,
     memory_limit: int | None = None,
+    budgets: bool = True,
 ) -> Study:
     """Solve every (alpha, departure, member) of the given axes in one compiled batch.
 
@@ -160,7 +163,11 @@ def run_study(
     scenario's departure; ``members``: ensemble member indices, each optimised
     alone. An axis left None is not studied (the scenario's value holds).
     ``memory_limit`` (bytes, default: the machine's available memory): a study
-    whose estimate (:func:`study_memory_bytes`) exceeds it is refused.
+    whose estimate (:func:`study_memory_bytes`) exceeds it runs in chunks of
+    one compiled shape (:func:`chunk_size`), with a progress bar over them;
+    one whose single combination exceeds it is refused. ``budgets=False``
+    runs every problem its whole budget (to measure what the per-problem
+    budgets save).
     """
     axes = StudyAxes(
         alphas=None if alphas is None else check_axis("alpha", [float(a) for a in alphas]),
@@ -173,7 +180,7 @@ def run_study(
         check_departures(problem, axes.departure_hours)
     if axes.members is not None:
         problem = _single_members(problem, axes.members)
-    return _study(problem, axes, seed, progress, memory_limit)
+    return _study(problem, axes, seed, progress, memory_limit, budgets)
 
 
 def _single_members(problem: Problem, members: list) -> Problem:
@@ -189,39 +196,98 @@ def _single_members(problem: Problem, members: list) -> Problem:
     return problem
 
 
-def _study(problem: Problem, axes: StudyAxes, seed, progress, memory_limit) -> Study:
+@dataclass
+class _Setup:
+    """What every chunk of a study shares."""
+
+    problem: Problem
+    axes: StudyAxes
+    families: list
+    initial: list
+    weightings: list | None
+    seed: int
+    budgets: bool = True
+
+
+def _study(problem: Problem, axes: StudyAxes, seed, progress, memory_limit, budgets=True) -> Study:
     wall = time.perf_counter()
     check_endpoints(problem)
-    seed = problem.optimiser.seed if seed is None else int(seed)
     families = default_families(problem)
-    initial = [densify(poly, problem.spacing, problem.geometry_object) for _, poly in families]
-    alphas = axes.alphas or [problem.alpha]
+    setup = _Setup(
+        problem,
+        axes,
+        families,
+        [densify(poly, problem.spacing, problem.geometry_object) for _, poly in families],
+        None if axes.members is None else [np.eye(problem.members)[m] for m in axes.members],
+        problem.optimiser.seed if seed is None else int(seed),
+        budgets,
+    )
     base = problem.departure_offset_hours
     departures = [base + h for h in axes.departure_hours] if axes.departure_hours is not None else [base]
-    weightings = None if axes.members is None else [np.eye(problem.members)[m] for m in axes.members]
-    n_weightings = 1 if weightings is None else len(weightings)
-    check_memory(problem, initial, len(alphas) * len(departures) * n_weightings, memory_limit)
-    outcome = run_batch(
-        problem, initial, alphas, departures=departures, seed=seed, progress=progress, member_weights=weightings
-    )
-    combos = [(a, d, w) for a in alphas for d in departures for w in range(n_weightings)]
-    entries = [
-        _entry(problem, outcome, families, initial, index, len(combos), combo, axes, weightings)
-        for index, combo in enumerate(combos)
+    combos = [
+        (a, d, w)
+        for a in axes.alphas or [problem.alpha]
+        for d in departures
+        for w in range(1 if setup.weightings is None else len(setup.weightings))
     ]
-    return Study(entries, time.perf_counter() - wall, outcome.evaluations, outcome.diagnostics, axes)
+    size = chunk_size(problem, setup.initial, len(combos), memory_limit)
+    starts = list(range(0, len(combos), size))
+    entries, evaluations, diagnostics = [], 0, None
+    for start in _chunk_bar(starts, progress):
+        chunk_entries, outcome = _run_chunk(setup, combos, start, size, progress and len(starts) == 1)
+        entries += chunk_entries
+        evaluations += outcome.evaluations
+        diagnostics = diagnostics or outcome.diagnostics
+    return Study(entries, time.perf_counter() - wall, evaluations, diagnostics, axes, chunks=len(starts))
 
 
-def _entry(problem, outcome, families, initial, index, n_combos, combo, axes, weightings) -> StudyEntry:
+def _run_chunk(setup: _Setup, combos: list, start: int, size: int, progress: bool):
+    """Anneal ``combos[start:start + size]`` in one batch (padded to ``size``: one compiled shape for all chunks).
+
+    Problem ids are the problems' places in the whole study, so a problem's
+    random streams (and its per-problem budget) do not depend on its chunk.
+    """
+    real = combos[start : start + size]
+    chunk = real + [real[-1]] * (size - len(real))
+    indices = [min(start + j, len(combos) - 1) for j in range(size)]
+    ids = [r * len(combos) + i for r in range(len(setup.initial)) for i in indices]
+    # Each problem stops drawing work once it has converged (solver.PhasePlan).
+    outcome = run_batch(
+        setup.problem,
+        setup.initial,
+        None,
+        seed=setup.seed,
+        progress=progress,
+        member_weights=setup.weightings,
+        budgets=setup.budgets,
+        combos=chunk,
+        problem_ids=ids,
+    )
+    return [_entry(setup, outcome, j, size, combo) for j, combo in enumerate(real)], outcome
+
+
+def _chunk_bar(starts: list, progress: bool):
+    """The chunks' starts, under a progress bar when there are several."""
+    if not progress or len(starts) < 2:
+        return starts
+    import sys
+
+    from tqdm.auto import tqdm
+
+    return tqdm(starts, desc="study", unit="chunk", file=sys.stderr, leave=False)
+
+
+def _entry(setup: _Setup, outcome, index: int, n_combos: int, combo) -> StudyEntry:
     """The best family's exact route for combination ``index`` of the batch (problems are route-major)."""
     alpha, departure, w = combo
-    weights = None if weightings is None else weightings[w]
+    problem, axes, families = setup.problem, setup.axes, setup.families
+    weights = None if setup.weightings is None else setup.weightings[w]
     options = dict(alpha=alpha, departure_offset=departure, member_weights=weights)
     best = None
     for r, (name, _) in enumerate(families):
         p = r * n_combos + index
         annealed = best_exact(problem, outcome.candidates[p], **options)
-        cost = min((annealed, evaluate_exact(problem, initial[r], **options)), key=preference)
+        cost = min((annealed, evaluate_exact(problem, setup.initial[r], **options)), key=preference)
         if best is None or preference(cost) < preference(best[1]):
             best = (p, cost, name)
     p, cost, name = best
@@ -235,6 +301,7 @@ def _entry(problem, outcome, families, initial, index, n_combos, combo, axes, we
         name,
         member=None if axes.members is None else int(axes.members[w]),
         member_S=None if cost.member_S is None else list(cost.member_S),
+        converged_round=None if outcome.converged_round[p] < 0 else int(outcome.converged_round[p]),
         proposals=int(sum(outcome.problem_proposals[r * n_combos + index] for r in range(len(families)))),
     )
 
@@ -274,29 +341,47 @@ _FLOATS_PER_PIECE = 16
 _BASELINE_BYTES = 600 * 2**20
 
 
-def check_memory(problem: Problem, initial: list, combinations: int, limit: int | None) -> None:
-    """Refuse a study whose memory estimate exceeds ``limit`` (default: the available memory), naming both."""
+def chunk_size(problem: Problem, initial: list, combinations: int, limit: int | None) -> int:
+    """Combinations per batch so that the memory estimate stays within ``limit`` (default: the available memory).
+
+    The chunks split the study evenly (the last one padded to the same
+    shape, so one compilation serves all). A study whose single combination
+    (every initial route of it) exceeds the limit is refused, naming both.
+    """
     from .solver import working_capacity
 
     capacity = working_capacity(problem, [route.shape[0] for route in initial])
-    problems = len(initial) * combinations
-    need = study_memory_bytes(problem, problems, capacity)
     limit = available_memory_bytes() if limit is None else int(limit)
-    if need > limit:
+    need = study_memory_bytes(problem, len(initial) * combinations, capacity)
+    if need <= limit:
+        return combinations
+    one = study_memory_bytes(problem, len(initial), capacity)
+    if one > limit:
         raise ShiprouteError(
-            f"study: its memory estimate is {format_bytes(need)} ({problems} problems = {len(initial)} initial "
-            f"route(s) x {combinations} combinations, {capacity} waypoints each), above the limit of "
-            f"{format_bytes(limit)}; study fewer values at once"
+            f"study: its memory estimate is {format_bytes(need)} for {combinations} combinations and "
+            f"{format_bytes(one)} for even one ({len(initial)} initial route(s), {capacity} waypoints each), "
+            f"above the limit of {format_bytes(limit)}"
         )
+    fits = max(1, int((limit - _fixed_bytes(problem)) // (len(initial) * _problem_bytes(problem, capacity))))
+    chunks = -(-combinations // fits)
+    return -(-combinations // chunks)
 
 
 def study_memory_bytes(problem: Problem, problems: int, capacity: int) -> int:
     """Estimated peak memory (bytes) of annealing ``problems`` batch problems of ``capacity`` waypoints."""
+    return _fixed_bytes(problem) + problems * _problem_bytes(problem, capacity)
+
+
+def _fixed_bytes(problem: Problem) -> int:
+    """The runtime, the compiled rounds and the field (held twice: host and device)."""
+    return int(_BASELINE_BYTES + 8 * np.asarray(problem.field.values).size * max(problem.members, 1))
+
+
+def _problem_bytes(problem: Problem, capacity: int) -> int:
+    """One batch problem: its replicas' ladders of chains."""
     opt = problem.optimiser
-    slots = problems * opt.replicas * opt.temperatures
     per_waypoint = _FLOATS_PER_WAYPOINT + _FLOATS_PER_PIECE * problem.samples_per_leg * max(problem.members, 1)
-    field = np.asarray(problem.field.values).size * max(problem.members, 1)
-    return int(_BASELINE_BYTES + 4 * (slots * capacity * per_waypoint + 2 * field))
+    return int(4 * opt.replicas * opt.temperatures * capacity * per_waypoint)
 
 
 def available_memory_bytes() -> int:

@@ -99,3 +99,48 @@ def test_two_host_devices_give_the_same_routes_as_one():
     (short1, full1), (short2, full2) = eval(one), eval(two)
     np.testing.assert_allclose(np.array(short1[0]), np.array(short2[0]), atol=1e-4)
     np.testing.assert_allclose(np.array(full1[1]), np.array(full2[1]), rtol=2e-3)
+
+
+def test_study_larger_than_its_memory_limit_runs_in_chunks_with_the_same_results():
+    from shiproute_jax.solver import working_capacity
+    from shiproute_jax.studies import chunk_size, run_study, study_memory_bytes
+
+    problem = create_problem(
+        [0, 0],
+        [100, 0],
+        wave=[0.0, 1.2],
+        speed=10.0,
+        alpha=0.8,
+        comfort_model="beam",
+        spacing=10.0,
+        optimiser=OptimiserConfig(rounds=8, refine_rounds=1, steps_per_round=10, polish_steps=10),
+    )
+    alphas = [0.6, 0.75, 0.88]
+    whole = run_study(problem, alphas=alphas, seed=0)
+    initial = [np.array([[0.0, 0.0], [100.0, 0.0]])]
+    capacity = working_capacity(problem, [11])
+    limit = study_memory_bytes(problem, 2, capacity)  # room for two problems at once
+    assert chunk_size(problem, [np.zeros((11, 2))], 3, limit) == 2
+    assert chunk_size(problem, initial, 3, None) == 3
+    chunked = run_study(problem, alphas=alphas, seed=0, memory_limit=limit)
+    assert whole.chunks == 1 and chunked.chunks == 2
+    assert [e.alpha for e in chunked.entries] == alphas
+    for a, b in zip(whole.entries, chunked.entries):
+        # The same streams and per-problem budgets: chunks change only XLA's batch shapes.
+        assert b.cost["S"] == pytest.approx(a.cost["S"], rel=1e-4)
+        assert b.converged_round == a.converged_round
+    with pytest.raises(ValueError, match="memory estimate .* above the limit of"):
+        run_study(problem, alphas=alphas, seed=0, memory_limit=limit // 4)
+
+
+def test_study_axes_are_checked_before_any_work():
+    from shiproute_jax.errors import ShiprouteError
+    from shiproute_jax.studies import run_study
+
+    problem = create_problem([0, 0], [100, 0], wave=[0.0, 1.2], speed=10.0, comfort_model="beam", spacing=10.0)
+    with pytest.raises(ShiprouteError, match="alpha axis is empty"):
+        run_study(problem, alphas=[])
+    with pytest.raises(ShiprouteError, match="alpha 0.5 is given twice"):
+        run_study(problem, alphas=[0.5, 0.7, 0.5])
+    with pytest.raises(ShiprouteError, match="departure 3.0 is given twice"):
+        run_study(problem, departure_hours=[3, 3.0])
