@@ -1,32 +1,32 @@
-"""Alpha studies: the cold `shiproute sweep` CLI against the NumPy paper algorithm, one run per alpha.
+"""Large batch studies: cold `shiproute sweep` against the NumPy paper SA, the Aegean study, per-problem budgets.
 
-Usage: python benchmarks/bench_sweep.py [--quick] [--markdown PATH] [--sizes 16,64] [--time-limit 10]
+Usage: python benchmarks/bench_sweep.py [--case beam|aegean|budgets|all] [--sizes 16,64,256,1024]
+       [--numpy-alphas 32] [--numpy-limit 25] [--markdown PATH] [--quick]
 
-The project: `shiproute sweep examples/beam_uniform.toml --alpha A1,...` in a
-fresh process with SHIPROUTE_CACHE=off (import, scenario loading and JAX
-compilation included; wall measured around the process). Alphas are chosen so
-that c* = sqrt(alpha / (u (1-alpha) |z|^2)) is evenly spread over
-[0.40, 0.90] (all < 0.95); the smaller study's alphas are a subset of the
-largest one's. Every alpha has the closed form S* of SPEC section 4.
+beam: alphas evenly spread over [0.3, 0.95] on examples/beam_uniform.toml
+(closed form S* of SPEC 4 for each). The project: one cold
+`python -m shiproute_jax.cli sweep SCENARIO --alpha A1,... --out study.json`
+process per study size, SHIPROUTE_CACHE=off (Python start-up, import, JAX
+compilation included; wall measured around the process; peak RSS of the
+process from getrusage). Every alpha must land within 1e-4 of S*. NumPy:
+`paper_sa` (the paper's serial SA, 19 interior waypoints) on ``--numpy-alphas``
+alphas spread over the same range, each stopped when it reaches
+(1 + 1e-4) S* (its cooling schedule: ``--numpy-evaluations`` evaluations,
+limit ``--numpy-limit`` s); NumPy is serial, so a study of n alphas is timed as
+n times the sample's mean time per alpha (linear scaling, stated in the
+table). An alpha that did not reach the target counts with its whole time,
+and the ratio is then a lower bound (>=).
 
-The NumPy baseline: `paper_sa` (the paper's serial SA on the reference cost,
-19 interior waypoints, its default schedule: cooling over 20000 evaluations)
-run once per alpha of the largest study until it reaches target 1.003 S*, the
-evaluation budget or the per-alpha time limit (a schedule tied to the time
-limit would make it reach the target later the longer the limit); a study's NumPy total is
-the sum over its alphas. Speed-up = NumPy total wall / project cold CLI wall.
+aegean: the demo's ports and forecast, 16 departures 3 h apart x 8 alphas
+(128 problems x the initial routes) in one batch with land, through the
+Python API (`run_study`) in this process: wall and peak RSS; then a sample
+of its problems solved alone with 4x the budget (rounds x 4), and each
+sample problem's gap to that solve.
 
-Matched quality (the study of at most 16 alphas): the project reaches far
-below 0.3%, so NumPy is also timed to the project's own worst gap and to
-1e-4 and 1e-5. Each alpha gets three more runs: two without a target,
-cooling over the default budget and over ``--matched-evaluations`` (limit
-``--matched-limit`` s each), and one cooling over ``--precise-evaluations``
-(limit ``--precise-limit`` s) that stops once it reaches the project's worst
-gap. NumPy's time to a level is the earliest of the runs' first arrivals
-there (read from their improvement histories): the schedule is chosen for
-NumPy after the fact, in its favour. An alpha that reached a level in no run
-counts with the shortest run's time, and the speed-up is then marked as a
-lower bound (>=).
+budgets: a beam study of ``--budget-alphas`` alphas (and with
+``--budget-aegean`` a 3 alphas x 2 departures Aegean study) with per-problem
+budgets off and on, in this process after a warm-up (compilation excluded):
+proposals, wall, quality.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ import argparse
 import json
 import os
 import pathlib
+import resource
 import subprocess
 import sys
 import tempfile
@@ -49,7 +50,6 @@ from benchmarks.common import (  # noqa: E402
     add_common_arguments,
     closed_form_beam,
     emit,
-    fmt,
     get_baseline,
     machine_line,
     markdown_table,
@@ -57,11 +57,11 @@ from benchmarks.common import (  # noqa: E402
 )
 
 SCENARIO = ROOT / "examples" / "beam_uniform.toml"
-TARGET = 1.003
-C_RANGE = (0.40, 0.90)
+ALPHA_RANGE = (0.3, 0.95)
+QUALITY = 1e-4
 
 
-def scenario_constants():
+def beam_constants():
     from shiproute_jax.problem import load_problem
 
     problem = load_problem(SCENARIO)
@@ -70,240 +70,220 @@ def scenario_constants():
     return problem, L, float(problem.speed), z
 
 
-def alphas_for(n, speed, z):
-    """n alphas whose c* are evenly spread over C_RANGE."""
-    c = np.linspace(*C_RANGE, n)
-    k = speed * z * z
-    return [float(round(v, 6)) for v in k * c * c / (1.0 + k * c * c)]
+def spread_alphas(n):
+    return [float(round(a, 8)) for a in np.linspace(*ALPHA_RANGE, n)]
 
 
-def subset(full, n):
-    idx = np.unique(np.round(np.linspace(0, len(full) - 1, n)).astype(int))
-    return [full[i] for i in idx]
-
-
-def run_cli_sweep(alphas, seed=None):
-    shiproute = pathlib.Path(sys.executable).with_name("shiproute")
-    env = dict(os.environ)
-    env["SHIPROUTE_CACHE"] = "off"
+def cold_cli_sweep(alphas):
+    """Wall, peak RSS (MiB) and the payload of one cold `shiproute sweep` process."""
+    env = dict(os.environ, SHIPROUTE_CACHE="off", PYTHONPATH=str(ROOT))
     env.pop("JAX_COMPILATION_CACHE_DIR", None)
     with tempfile.TemporaryDirectory() as tmp:
-        out = pathlib.Path(tmp) / "sweep.json"
-        cmd = [
-            str(shiproute),
-            "sweep",
-            str(SCENARIO),
-            "--alpha",
-            ",".join(repr(a) for a in alphas),
-            "--out",
-            str(out),
-            "-q",
-        ]
-        if seed is not None:
-            cmd += ["--seed", str(seed)]
+        out = pathlib.Path(tmp) / "study.json"
+        listing = ",".join(repr(a) for a in alphas)
+        cmd = [sys.executable, "-m", "shiproute_jax.cli", "sweep", str(SCENARIO), "--alpha", listing]
+        cmd += ["--out", str(out), "-q"]
         t0 = time.perf_counter()
-        proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=str(ROOT))
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
+        _, usage = os.wait4(proc.pid, 0)[1:]
         wall = time.perf_counter() - t0
-        if proc.returncode != 0:
-            raise RuntimeError(f"shiproute sweep failed ({proc.returncode}): {proc.stderr[-2000:]}")
+        stderr = proc.stderr.read()
+        if not out.exists():
+            raise RuntimeError(f"shiproute sweep failed: {stderr[-2000:]}")
         payload = json.loads(out.read_text())
-    return wall, payload
+    return wall, usage.ru_maxrss / 1024.0, payload
+
+
+def numpy_sample(problem, alphas, closed, args):
+    sa = get_baseline("paper_sa")
+    runs = []
+    for a in alphas:
+        ref = reference_problem(problem.replace(alpha=a))
+        S_star = closed(a)
+        res = sa(ref, 19, 0, args.numpy_evaluations, args.numpy_limit, target_S=(1 + QUALITY) * S_star)
+        runs.append({"alpha": a, "wall": res["wall_seconds"], "gap": res["S"] / S_star - 1})
+        print(f"[numpy] alpha {a:.4f}: {res['wall_seconds']:.1f} s, gap {runs[-1]['gap']:.1e}", file=sys.stderr)
+    return runs
+
+
+def beam_case(args):
+    problem, L, speed, z = beam_constants()
+    closed = lambda a: closed_form_beam(L, a, speed, z)[1]  # noqa: E731
+    rows, curve = [], []
+    sample = numpy_sample(problem, spread_alphas(args.numpy_alphas), closed, args)
+    per_alpha = float(np.mean([r["wall"] for r in sample]))
+    bound = any(r["gap"] > QUALITY for r in sample)
+    for n in args.sizes:
+        alphas = spread_alphas(n)
+        wall, rss, payload = cold_cli_sweep(alphas)
+        if args.keep:
+            args.keep.mkdir(parents=True, exist_ok=True)
+            (args.keep / f"beam_{n}.json").write_text(json.dumps(payload))
+        gaps = [entry["cost"]["S"] / closed(entry["alpha"]) - 1 for entry in payload["results"]]
+        within = sum(abs(g) <= QUALITY for g in gaps)
+        numpy_total = per_alpha * n
+        proposals = sum(entry["proposals"] for entry in payload["results"])
+        converged = sum(entry["converged_round"] is not None for entry in payload["results"])
+        ratio = ("≥ " if bound else "") + f"{numpy_total / wall:.2f}"
+        rows.append(
+            [n, f"{wall:.1f}", f"{payload['wall_seconds']:.1f}", f"{rss:.0f}", f"{max(gaps):.1e}", f"{within}/{n}",
+             f"{converged}/{n}", f"{proposals:.3g}", f"{numpy_total:.1f}", ratio]
+        )  # fmt: skip
+        curve.append((n, numpy_total / wall))
+        print(f"[sweep {n}] {wall:.1f} s, worst {max(gaps):.1e}", file=sys.stderr, flush=True)
+    headers = [
+        "alphas",
+        "project cold CLI wall s",
+        "in-run wall s",
+        "peak RSS MiB",
+        "worst S/S* - 1",
+        f"within {QUALITY:g}",
+        "problems frozen early",
+        "proposals",
+        "NumPy s (sample mean x n)",
+        "ratio NumPy / project",
+    ]
+    reached = sum(r["gap"] <= QUALITY for r in sample)
+    text = markdown_table(headers, rows)
+    text += (
+        f"\n\nNumPy paper_sa sample: {len(sample)} alphas spread over [{ALPHA_RANGE[0]}, {ALPHA_RANGE[1]}], "
+        f"{reached}/{len(sample)} reached {QUALITY:g}, mean {per_alpha:.2f} s per alpha (median "
+        f"{np.median([r['wall'] for r in sample]):.2f} s, worst gap {max(r['gap'] for r in sample):.1e}); "
+        f"schedule {args.numpy_evaluations} evaluations, limit {args.numpy_limit:g} s per alpha; a study of n alphas "
+        "is timed as n x the mean (NumPy is serial: linear scaling)."
+    )
+    return text
+
+
+def aegean_case(args):
+    from shiproute_jax.demo import demo_scenario_path
+    from shiproute_jax.problem import load_problem
+    from shiproute_jax.solver import solve
+    from shiproute_jax.studies import run_study
+
+    problem = load_problem(demo_scenario_path())
+    alphas = [round(float(a), 4) for a in np.linspace(0.3, 0.9, args.aegean_alphas)]
+    departures = [3.0 * i for i in range(args.aegean_departures)]
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    study = run_study(problem, alphas=alphas, departure_hours=departures, seed=0)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    n = len(study.entries)
+    feasible = sum(e.feasible for e in study.entries)
+    frozen = sum(e.converged_round is not None for e in study.entries)
+    pick = np.unique(np.round(np.linspace(0, n - 1, min(args.aegean_solos, n))).astype(int))
+    gaps = []
+    longer = problem.optimiser.replace(rounds=4 * problem.optimiser.rounds)
+    for i in pick:
+        entry = study.entries[i]
+        alone = problem.replace(alpha=entry.alpha, departure_offset_hours=entry.departure_offset_hours)
+        result = solve(alone.replace(optimiser=longer), seed=0)
+        gaps.append(entry.cost["S"] / result.cost["S"] - 1)
+        print(f"[aegean solo {i}] gap {gaps[-1]:+.2%}", file=sys.stderr, flush=True)
+    rows = [
+        [
+            f"{len(alphas)} alphas x {len(departures)} departures = {n}",
+            f"{study.wall_seconds:.1f}",
+            f"{peak:.0f} (before {before:.0f})",
+            f"{feasible}/{n}",
+            f"{frozen}/{n}",
+            f"{len(pick)}",
+            f"{100 * np.median(gaps):+.2f} %",
+            f"{100 * max(gaps):+.2f} %",
+        ]
+    ]
+    headers = [
+        "study",
+        "wall s (one process, compile incl.)",
+        "peak RSS MiB",
+        "feasible",
+        "frozen early",
+        "problems solved alone (4x rounds)",
+        "median gap",
+        "worst gap",
+    ]
+    text = markdown_table(headers, rows)
+    text += (
+        f"\n\nGap = study S / S of `solve` of that problem alone with {longer.rounds} rounds (4x; the solve also "
+        "polishes against the exact coast); negative: the study did better. The solos are a sample of the "
+        f"{n} problems, evenly spread over the study's order (alpha-major). "
+        f"Initial routes per problem: {len(study.diagnostics.best_energy[0]) // n}."
+    )
+    return text
+
+
+def budgets_case(args):
+    from shiproute_jax.demo import demo_scenario_path
+    from shiproute_jax.problem import load_problem
+    from shiproute_jax.studies import run_study
+
+    beam, L, speed, z = beam_constants()
+    closed = lambda a: closed_form_beam(L, a, speed, z)[1]  # noqa: E731
+    cases = [("beam", beam, dict(alphas=spread_alphas(args.budget_alphas)))]
+    if args.budget_aegean:
+        aegean = load_problem(demo_scenario_path())
+        cases.append(("aegean", aegean, dict(alphas=[0.3, 0.6, 0.9], departure_hours=[0.0, 12.0])))
+    rows = []
+    for name, problem, axes in cases:
+        run_study(problem, **axes, seed=0)  # compile both
+        run_study(problem, **axes, seed=0, budgets=False)
+        results = {flag: run_study(problem, **axes, seed=0, budgets=flag) for flag in (False, True)}
+        work = {flag: sum(e.proposals for e in s.entries) for flag, s in results.items()}
+        if name == "beam":
+            quality = {f: max(e.cost["S"] / closed(e.alpha) - 1 for e in s.entries) for f, s in results.items()}
+            shown = {f: f"worst S/S* - 1 {q:.1e}" for f, q in quality.items()}
+        else:
+            ratio = [b.cost["S"] / a.cost["S"] - 1 for a, b in zip(results[False].entries, results[True].entries)]
+            shown = {False: "reference", True: f"S change median {np.median(ratio):+.2%}, worst {max(ratio):+.2%}"}
+        rows.append(
+            [name, len(results[True].entries), f"{work[False]:.3g}", f"{work[True]:.3g}",
+             f"{1 - work[True] / work[False]:.0%}", f"{results[False].wall_seconds:.1f}",
+             f"{results[True].wall_seconds:.1f}", shown[False], shown[True]]
+        )  # fmt: skip
+    headers = [
+        "case",
+        "problems",
+        "proposals, budgets off",
+        "on",
+        "work saved",
+        "wall s off (warm)",
+        "on",
+        "quality off",
+        "on",
+    ]
+    return markdown_table(headers, rows) + (
+        "\n\nFrozen problems stop counting (and accepting) proposals, but on the CPU their vmapped lanes still "
+        "compute until the whole batch has converged: the wall time falls only when every problem has."
+    )
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_common_arguments(parser)
-    parser.add_argument("--sizes", default=None, help="study sizes (default 16,64; quick: 4)")
-    parser.add_argument(
-        "--time-limit", type=float, default=None, help="paper_sa limit per alpha, s (default 10; quick 2)"
-    )
-    parser.add_argument("--seed", type=int, default=0, help="paper_sa seed (the CLI uses the scenario's seed)")
-    parser.add_argument(
-        "--sa-evaluations",
-        type=int,
-        default=20000,
-        help="paper_sa's evaluation budget, over which it cools (its default 20000); 0 = cool over the time limit",
-    )
-    parser.add_argument("--matched-evaluations", type=int, default=100000, help="the slow-cooling NumPy run's budget")
-    parser.add_argument(
-        "--matched-limit", type=float, default=None, help="its time limit per alpha, s (default 20; quick 3)"
-    )
-    parser.add_argument(
-        "--precise-evaluations",
-        type=int,
-        default=None,
-        help="a third, slower NumPy schedule, stopped once it reaches the project's worst gap (default 300000; quick 30000)",
-    )
-    parser.add_argument(
-        "--precise-limit", type=float, default=None, help="its time limit per alpha, s (default 60; quick 3)"
-    )
+    parser.add_argument("--case", default="all", choices=["beam", "aegean", "budgets", "all"])
+    parser.add_argument("--sizes", default=None, help="beam study sizes (default 16,64,256,1024; quick 16)")
+    parser.add_argument("--numpy-alphas", type=int, default=None, help="NumPy sample size (default 32; quick 4)")
+    parser.add_argument("--numpy-evaluations", type=int, default=100000, help="paper_sa cooling budget")
+    parser.add_argument("--numpy-limit", type=float, default=25.0, help="paper_sa limit per alpha, s")
+    parser.add_argument("--aegean-alphas", type=int, default=8)
+    parser.add_argument("--aegean-departures", type=int, default=16)
+    parser.add_argument("--aegean-solos", type=int, default=16, help="problems solved alone with 4x budget")
+    parser.add_argument("--budget-alphas", type=int, default=256)
+    parser.add_argument("--keep", type=pathlib.Path, help="beam: keep each study's JSON in this folder")
+    parser.add_argument("--budget-aegean", action="store_true", help="budgets: also a 3 x 2 Aegean study")
     args = parser.parse_args(argv)
-    sizes = sorted(int(s) for s in (args.sizes or ("4" if args.quick else "16,64")).split(","))
-    args.sa_evaluations = args.sa_evaluations or None
-    limit = args.time_limit if args.time_limit is not None else (2.0 if args.quick else 10.0)
-    t_start = time.perf_counter()
+    args.sizes = sorted(int(s) for s in (args.sizes or ("16" if args.quick else "16,64,256,1024")).split(","))
+    args.numpy_alphas = args.numpy_alphas or (4 if args.quick else 32)
+    if args.quick:
+        args.numpy_limit, args.budget_alphas = min(args.numpy_limit, 5.0), 8
+        args.aegean_alphas, args.aegean_departures, args.aegean_solos = 2, 2, 1
+    started = time.perf_counter()
     machine = machine_line()
-    problem, L, speed, z = scenario_constants()
-    full = alphas_for(sizes[-1], speed, z)
-    studies = {n: (full if n == sizes[-1] else subset(full, n)) for n in sizes}
-    closed = {a: closed_form_beam(L, a, speed, z) for a in full}
-
-    project = {}
-    for n, alphas in studies.items():
-        wall, payload = run_cli_sweep(alphas)
-        gaps = {}
-        for entry in payload["results"]:
-            a = float(entry["alpha"])
-            key = min(full, key=lambda v: abs(v - a))
-            gaps[key] = entry["cost"]["S"] / closed[key][1] - 1
-        project[n] = {"wall": wall, "inner": float(payload["wall_seconds"]), "gaps": gaps}
-        print(f"[sweep {n}] {wall:.1f} s", file=sys.stderr, flush=True)
-
-    numpy_runs = {}
-    sa = get_baseline("paper_sa")
-    for a in full:
-        ref = reference_problem(problem.replace(alpha=a))
-        S_star = closed[a][1]
-        res = sa(ref, 19, args.seed, args.sa_evaluations, limit, target_S=TARGET * S_star)
-        numpy_runs[a] = {
-            "wall": res["wall_seconds"],
-            "gap": res["S"] / S_star - 1,
-            "reached": res["stop_reason"] == "target",
-            "evaluations": res["evaluations"],
-            "history": res["history"],
-        }
-    print(f"[numpy] {sum(r['wall'] for r in numpy_runs.values()):.1f} s", file=sys.stderr, flush=True)
-    matched_n = max([n for n in sizes if n <= 16] or [sizes[0]])
-    matched_alphas = studies[matched_n]
-    matched_limit = args.matched_limit if args.matched_limit is not None else (3.0 if args.quick else 20.0)
-    precise = args.precise_evaluations or (30000 if args.quick else 300000)
-    precise_limit = args.precise_limit if args.precise_limit is not None else (3.0 if args.quick else 60.0)
-    schedules = (args.sa_evaluations or 20000, args.matched_evaluations, precise)
-    project_worst = max(project[matched_n]["gaps"].values())
-    untargeted = {}  # alpha -> the runs of every schedule (the last stops at the project's worst gap), for their histories
-    for a in matched_alphas:
-        ref = reference_problem(problem.replace(alpha=a))
-        untargeted[a] = [sa(ref, 19, args.seed, budget, matched_limit) for budget in schedules[:2]]
-        untargeted[a].append(
-            sa(ref, 19, args.seed, precise, precise_limit, target_S=(1 + project_worst) * closed[a][1])
-        )
-        numpy_runs[a]["slow_wall"] = untargeted[a][1]["wall_seconds"]
-        numpy_runs[a]["slow_gap"] = untargeted[a][1]["S"] / closed[a][1] - 1
-    spent = sum(r["wall_seconds"] for runs in untargeted.values() for r in runs)
-    print(f"[numpy matched] {spent:.1f} s", file=sys.stderr, flush=True)
-
-    rows = []
-    for n, alphas in studies.items():
-        p = project[n]
-        worst = max(p["gaps"].values())
-        within = sum(1 for g in p["gaps"].values() if g <= TARGET - 1)
-        np_total = sum(numpy_runs[a]["wall"] for a in alphas)
-        np_reached = sum(numpy_runs[a]["reached"] for a in alphas)
-        rows.append(
-            [
-                n,
-                f"{alphas[0]:.4f} .. {alphas[-1]:.4f}",
-                f"{p['wall']:.2f}",
-                f"{p['inner']:.2f}",
-                f"{worst:.2e}",
-                f"{within}/{n}",
-                f"{np_total:.2f}",
-                f"{np_reached}/{n}",
-                f"{np_total / p['wall']:.2f}",
-            ]
-        )
-    headers = [
-        "alphas",
-        "alpha range",
-        "project cold CLI wall s",
-        "project in-run wall s",
-        "project worst S/S* - 1",
-        "project within 0.3%",
-        "NumPy paper_sa total wall s",
-        "NumPy reached target",
-        "speed-up (NumPy / project)",
-    ]
-    text = markdown_table(headers, rows)
-
-    p = project[matched_n]
-    levels = sorted({1e-4, 1e-5, max(max(p["gaps"].values()), 1e-7)}, reverse=True)
-    matched_rows = []
-    for level in levels:
-        total, bound, reached = 0.0, False, 0
-        for a in matched_alphas:
-            goal = (1 + level) * closed[a][1]
-            times = [next((t for _, t, best in run["history"] if best <= goal), None) for run in untargeted[a]]
-            times = [t for t in times if t is not None]
-            if times:
-                total += min(times)
-                reached += 1
-            else:
-                total += min(run["wall_seconds"] for run in untargeted[a])
-                bound = True
-        within = sum(1 for g in p["gaps"].values() if g <= level)
-        ratio = total / p["wall"]
-        matched_rows.append(
-            [
-                f"{level:.1e}",
-                f"{within}/{matched_n}",
-                f"{p['wall']:.2f}",
-                f"{reached}/{matched_n}",
-                ("≥ " if bound else "") + f"{total:.2f}",
-                ("≥ " if bound else "") + f"{ratio:.2f}",
-            ]
-        )
-    text += (
-        f"\n\nMatched quality, {matched_n} alphas (NumPy: per alpha and level, the earliest arrival of its "
-        f"{schedules[0]}- and {schedules[1]}-evaluation schedules, run without a target, limit {matched_limit:g} s "
-        f"each, and of a {schedules[2]}-evaluation schedule stopped at the project's worst gap, limit "
-        f"{precise_limit:g} s):\n\n"
-    )
-    text += markdown_table(
-        [
-            "quality level S/S* - 1",
-            "project alphas within",
-            "project cold CLI wall s",
-            "NumPy alphas reached",
-            "NumPy total wall s",
-            "speed-up (NumPy / project)",
-        ],
-        matched_rows,
-    )
-
-    per_rows = []
-    for a in full:
-        c_star, S_star = closed[a]
-        straight = (a * L / speed + (1 - a) * z * z * L) / S_star - 1
-        cells = [f"{a:.4f}", f"{c_star:.3f}", f"{S_star:.4f}", f"{straight:.2e}"]
-        for n in sizes:
-            g = project[n]["gaps"].get(a)
-            cells.append(fmt(g, ".2e", none=""))
-        r = numpy_runs[a]
-        cells += [f"{r['gap']:.2e}", f"{r['wall']:.2f}", str(r["evaluations"])]
-        cells += [fmt(r.get("slow_gap"), ".2e", none=""), fmt(r.get("slow_wall"), ".2f", none="")]
-        per_rows.append(cells)
-    per_headers = (
-        ["alpha", "c*", "S*", "straight line S/S* - 1"]
-        + [f"project ({n}) S/S* - 1" for n in sizes]
-        + [
-            "paper_sa S/S* - 1",
-            "paper_sa wall s",
-            "paper_sa evaluations",
-            "slow paper_sa S/S* - 1",
-            "slow paper_sa wall s",
-        ]
-    )
-    text += "\n\nPer alpha:\n\n" + markdown_table(per_headers, per_rows)
-    text += (
-        f"\n\nScenario {SCENARIO.relative_to(ROOT)} (L = {L:g} nm, u = {speed:g} kn, |z| = {z:g} on the beam); "
-        f"target {TARGET} S*; paper_sa: cooling schedule over {args.sa_evaluations or 'the time limit'} evaluations, "
-        f"time limit {limit:g} s per alpha, seed {args.seed}, 19 interior waypoints. "
-        "Project wall includes Python start-up, import and JAX compilation (SHIPROUTE_CACHE=off); 'in-run' is the "
-        "`wall_seconds` the CLI writes (the batch solve only). NumPy rows that did not reach the target stopped at the "
-        f"time limit, so the speed-up is then a lower bound. Total benchmark time {time.perf_counter() - t_start:.0f} s. "
-        f"Machine: {machine}."
-    )
-    emit(text, args.markdown)
+    command = "python benchmarks/bench_sweep.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    cases = {"beam": beam_case, "aegean": aegean_case, "budgets": budgets_case}
+    for name in cases if args.case == "all" else [args.case]:
+        text = cases[name](args)
+        text += f"\n\nCommand: `{command}`. Machine: {machine}. Elapsed {time.perf_counter() - started:.0f} s."
+        emit(text, args.markdown, title=f"bench_sweep: {name}")
 
 
 if __name__ == "__main__":
