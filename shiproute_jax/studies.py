@@ -335,8 +335,10 @@ def sweep_members(problem: Problem, members=None, seed=None, progress=False) -> 
 # Floats held per waypoint slot of one chain: its route, its best route and
 # per-leg facts (lengths, tangents, times, shortfall), plus the working copies
 # of a round (proposal, pieces, samples), which scale with Q pieces x M members.
-_FLOATS_PER_WAYPOINT = 24
-_FLOATS_PER_PIECE = 16
+# Calibrated on the beam study (benchmarks/RESULTS.md): 1024 problems of 64
+# waypoints at 8 levels peaked at 1171 MiB, about 0.56 MiB per problem.
+_FLOATS_PER_WAYPOINT = 72
+_FLOATS_PER_PIECE = 48
 # The JAX runtime, compiled rounds and host-side results, measured (bytes).
 _BASELINE_BYTES = 600 * 2**20
 
