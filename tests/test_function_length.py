@@ -6,10 +6,9 @@ from scripts.check_function_length import LIMIT, long_functions
 
 PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "shiproute_jax"
 
-# Functions allowed over the limit for now, as "path inside the package:qualified name". Both are being cut
-# into stages on the branch of issue 12 (the solver's phases and the tempering step); remove them from this
-# list when that branch is merged.
-ALLOWED = {"solver.py:run_batch", "kernel/tempering.py:_step"}
+# Functions allowed over the limit, as "path inside the package:qualified name" (none now: the solver's
+# phases and the tempering step were cut into stages with the per-problem budgets).
+ALLOWED: set[str] = set()
 
 
 def test_no_function_in_the_package_is_over_the_limit():
