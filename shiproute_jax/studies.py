@@ -15,7 +15,7 @@ repeated, every departure inside the forecast's time range.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from dataclasses import field as dataclass_field
 
 import numpy as np
@@ -47,6 +47,7 @@ class StudyEntry:
     member_S: list | None = None  # the route's cost in every member, for an ensemble problem
     converged_round: int | None = None
     proposals: int = 0
+    borrowed_from: int | None = None  # the neighbouring entry whose route this is, when it was cheaper here
 
     def to_json(self) -> dict:
         extra = {}
@@ -65,6 +66,7 @@ class StudyEntry:
             "family": self.family,
             "converged_round": None if self.converged_round is None else int(self.converged_round),
             "proposals": int(self.proposals),
+            "borrowed_from": None if self.borrowed_from is None else int(self.borrowed_from),
         }
 
 
@@ -238,6 +240,8 @@ def _study(problem: Problem, axes: StudyAxes, seed, progress, memory_limit, budg
         entries += chunk_entries
         evaluations += outcome.evaluations
         diagnostics = diagnostics or outcome.diagnostics
+    shape = (len(axes.alphas or [None]), len(departures), len(combos) // (len(axes.alphas or [None]) * len(departures)))
+    _borrow_from_neighbours(setup, entries, combos, shape)
     return Study(entries, time.perf_counter() - wall, evaluations, diagnostics, axes, chunks=len(starts))
 
 
@@ -264,6 +268,57 @@ def _run_chunk(setup: _Setup, combos: list, start: int, size: int, progress: boo
         problem_ids=ids,
     )
     return [_entry(setup, outcome, j, size, combo) for j, combo in enumerate(real)], outcome
+
+
+NEIGHBOUR_PASSES = 4  # passes of borrowing; a good route travels one step along an axis per pass
+
+
+def _borrow_from_neighbours(setup: _Setup, entries: list, combos: list, shape: tuple) -> None:
+    """Each entry takes its neighbours' routes along every axis when one of them is cheaper for it.
+
+    Neighbouring problems of a study (the next alpha, departure or member) have
+    nearly the same optimum, so a chain that got stuck (seen: 6 of 1024 beam
+    alphas, up to 74 % above the closed form while their neighbours were
+    within 1e-4) is repaired by re-pricing the neighbours' routes exactly,
+    with its own alpha, departure and member. Repeated passes carry a route
+    along an axis. A borrowed route keeps the neighbour's family and says
+    where it came from (``borrowed_from``).
+    """
+    strides = [shape[1] * shape[2], shape[2], 1]
+    for _ in range(NEIGHBOUR_PASSES):
+        changed = False
+        for i in range(len(entries)):
+            where = np.unravel_index(i, shape)
+            for axis, stride in enumerate(strides):
+                for step in (-1, 1):
+                    if 0 <= where[axis] + step < shape[axis]:
+                        changed |= _borrow(setup, entries, combos, i, i + step * stride)
+        if not changed:
+            return
+
+
+def _borrow(setup: _Setup, entries: list, combos: list, i: int, j: int) -> bool:
+    """Entry ``i`` takes entry ``j``'s route when it is cheaper for ``i``'s problem; whether it did."""
+    alpha, departure, w = combos[i]
+    weights = None if setup.weightings is None else setup.weightings[w]
+    cost = evaluate_exact(
+        setup.problem, entries[j].route, alpha=alpha, departure_offset=departure, member_weights=weights
+    )
+    mine = entries[i]
+    better = cost.feasible and not mine.feasible
+    if not better and not (cost.feasible == mine.feasible and cost.S < mine.cost["S"] - 1e-9 * abs(mine.cost["S"])):
+        return False
+    entries[i] = replace(
+        mine,
+        route=cost.route,
+        eta_hours=cost.eta_hours,
+        cost=cost.cost_dict(),
+        feasible=cost.feasible,
+        family=entries[j].family,
+        member_S=None if cost.member_S is None else list(cost.member_S),
+        borrowed_from=j,
+    )
+    return True
 
 
 def _chunk_bar(starts: list, progress: bool):

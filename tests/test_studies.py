@@ -144,3 +144,42 @@ def test_study_axes_are_checked_before_any_work():
         run_study(problem, alphas=[0.5, 0.7, 0.5])
     with pytest.raises(ShiprouteError, match="departure 3.0 is given twice"):
         run_study(problem, departure_hours=[3, 3.0])
+
+
+def test_a_stuck_entry_borrows_its_neighbours_route_and_says_so():
+    """An entry far above its neighbours (a stuck chain) is repaired by re-pricing their routes at its alpha."""
+    from dataclasses import replace
+
+    from shiproute_jax.solver import evaluate_exact
+    from shiproute_jax.studies import _borrow_from_neighbours, _Setup
+
+    problem = create_problem(
+        [0, 0],
+        [100, 0],
+        wave=[0.0, 1.2],
+        speed=10.0,
+        alpha=0.8,
+        comfort_model="beam",
+        spacing=10.0,
+        optimiser=OptimiserConfig(rounds=8, refine_rounds=1, steps_per_round=10, polish_steps=10),
+    )
+    alphas = [0.74, 0.75, 0.76]
+    study = sweep_alpha(problem, alphas, seed=0)
+    entries = list(study.entries)
+    good = [e.cost["S"] for e in entries]
+    # The middle entry as a stuck chain would leave it: a detour north and back.
+    detour = np.array([[0.0, 0.0], [20.0, 15.0], [40.0, 15.0], [60.0, 0.0], [80.0, 0.0], [100.0, 0.0]])
+    cost = evaluate_exact(problem, detour, alpha=0.75)
+    assert cost.S > 1.05 * good[1]
+    entries[1] = replace(entries[1], route=cost.route, cost=cost.cost_dict(), feasible=cost.feasible, family="stuck")
+    setup = _Setup(problem, study.axes, [], [], None, 0)
+    combos = [(a, problem.departure_offset_hours, 0) for a in alphas]
+    _borrow_from_neighbours(setup, entries, combos, (3, 1, 1))
+    repaired = entries[1]
+    assert repaired.borrowed_from in (0, 2) and repaired.family != "stuck"
+    assert repaired.cost["S"] == pytest.approx(
+        evaluate_exact(problem, entries[repaired.borrowed_from].route, alpha=0.75).S, rel=1e-12
+    )
+    # The neighbours' optimum at alpha 0.75 is within a fraction of a percent of its own closed form.
+    assert repaired.cost["S"] == pytest.approx(closed_form_beam(100.0, 0.75, 10.0, 1.2)[1], rel=5e-3)
+    assert repaired.to_json()["borrowed_from"] == repaired.borrowed_from
