@@ -341,6 +341,33 @@ def test_shift_deltas_are_first_order_exact_on_an_unsteady_field_with_currents(t
     assert errors[2] < 0.01 * sizes[2], (errors, sizes)
 
 
+@pytest.mark.slow
+def test_a_route_priced_from_a_nearby_timetable_matches_the_full_recomputation(tmp_path):
+    """The kernel prices a move's route once, at the old chain's arrival times, plus a Newton step on the timetable."""
+    from shiproute_jax.kernel.cost import evaluate_route
+
+    scenario, _, route = build_case("plane-both-unsteady", tmp_path)
+    problem = load_problem(scenario)
+    model = problem.cost_model()
+    exact = dataclasses.replace(model, exact_arrivals=True)
+    rng = np.random.default_rng(7)
+    moved = route.copy()
+    moved[1:-1:2] += 0.5 * rng.normal(size=moved[1:-1:2].shape)  # every other waypoint, as a sweep moves them
+    with jax.enable_x64(True):
+        params = jax.tree_util.tree_map(lambda a: jnp.asarray(a, jnp.float64), problem.cost_params(dtype=np.float64))
+        field = problem.kernel_arrays(jnp.float64)
+        count = jnp.int32(route.shape[0])
+        old = evaluate_route(jnp.asarray(route), count, params, field, model)
+        full = evaluate_route(jnp.asarray(moved), count, params, field, exact)
+        # one fixed-point sweep from the old timetable (as whole-route moves do), then the Newton step
+        warm = evaluate_route(jnp.asarray(moved), count, params, field, model, old.arrival_hours, 1)
+        cold = evaluate_route(jnp.asarray(moved), count, params, field, model)  # two sweeps from constant speed
+    warm_error, cold_error = abs(float(warm.S) / float(full.S) - 1.0), abs(float(cold.S) / float(full.S) - 1.0)
+    print("relative error of the cost: warm", warm_error, "cold", cold_error)
+    assert warm_error < 1e-5 and warm_error <= 2.0 * cold_error, (warm_error, cold_error)
+    assert np.allclose(warm.arrival_hours, full.arrival_hours, rtol=0, atol=1e-4)
+
+
 # --------------------------------------------------------------------------
 # Everything runs with both features (tiny budgets)
 

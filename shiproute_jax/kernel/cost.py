@@ -287,13 +287,16 @@ def _price_pieces_in_turn(
         for j in range(Q):
             point, tangent = legs.piece_points[..., j, :], legs.piece_tangents[..., j, :]
             channels, inside_j = sample_sea(field, model.layout, params, point, time)
-            calm_heading, current = tangent, jnp.zeros_like(tangent)
+            calm_heading = tangent
             if has_current:
                 current, inside_c = sample_sea(field.current, model.layout.current, params, point, time)
                 inside_j = inside_j & inside_c
                 _, calm_heading, _ = over_ground(params.speed, current, tangent)
             water = water_speed(channels, calm_heading, params, model)
-            ground, heading, headway_j = over_ground(water, current, tangent)
+            if has_current:
+                ground, heading, headway_j = over_ground(water, current, tangent)
+            else:  # water speed is at least a tenth of the calm-water speed: always headway
+                ground, heading, headway_j = water, tangent, jnp.ones(water.shape, bool)
             z = response_vector(channels, params, model.layout.has_wind)
             comfort.append(model.piece_comfort(z, heading, piece_length))
             hours.append(piece_length / ground)
@@ -356,29 +359,53 @@ def segment_mask(capacity: int, count):
     return jnp.arange(capacity - 1) < count - 1
 
 
-def evaluate_route(points, count, params: CostParams, field: Field, model: CostModel) -> RouteEvaluation:
-    """Exact cost of one padded route ``points[(n, 2)]`` with ``count`` real waypoints."""
+def evaluate_route(
+    points, count, params: CostParams, field: Field, model: CostModel, guess_arrival=None, guess_sweeps: int = 0
+) -> RouteEvaluation:
+    """Exact cost of one padded route ``points[(n, 2)]`` with ``count`` real waypoints.
+
+    ``guess_arrival``: ``(n,)`` guessed arrival times, e.g. those of the chain
+    a move starts from, improved by ``guess_sweeps`` (static) fixed-point
+    sweeps. Where speed depends on a changing sea, the legs are then priced
+    once at the guessed times and a Newton step on the timetable (each leg's
+    time and comfort corrected to first order in the shift of its departure)
+    gives the arrival times: its error is of second order in the guess's. A
+    move's guess is within a few thousandths of an hour, which leaves errors
+    far below the kernel's float32 resolution (and far below those of the
+    fixed-point sweeps used without a guess; ``model.exact_arrivals`` scans
+    the legs in turn instead).
+    """
     capacity = points.shape[0]
     mask = segment_mask(capacity, count)
     geometry = leg_geometry(points[:-1], points[1:], model)
-    if model.constant_speed or model.time_independent_speed:
+    if model.constant_speed:
+        arrival = arrival_times(jnp.where(mask, piece_hours(geometry.length, params), 0.0))
+        legs = price_pieces(geometry, arrival[:-1], params, field, model)
+    elif model.time_independent_speed and model.layout.steady:
+        # Nothing depends on when a leg is sailed: price once, then lay the legs end to end.
+        legs = price_pieces(geometry, jnp.zeros_like(geometry.length), params, field, model)
+        arrival = arrival_times(jnp.where(mask, legs.hours, 0.0))
+        legs = legs._replace(piece_start_hours=legs.piece_start_hours + arrival[:-1, None])
+    elif guess_arrival is not None and not model.exact_arrivals:
+        for _ in range(guess_sweeps):
+            hours = price_pieces(geometry, guess_arrival[:-1], params, field, model).hours
+            guess_arrival = arrival_times(jnp.where(mask, hours, 0.0))
+        arrival, legs = _newton_arrivals(geometry, guess_arrival, params, field, model, mask)
+    elif model.time_independent_speed:
         # Each leg takes the same time whenever it is sailed: time first, then the samples.
-        if model.constant_speed:
-            leg_hours = piece_hours(geometry.length, params)
-        else:
-            leg_hours = price_pieces(geometry, jnp.zeros_like(geometry.length), params, field, model).hours
-        arrival = _arrivals(jnp.where(mask, leg_hours, 0.0))
+        leg_hours = price_pieces(geometry, jnp.zeros_like(geometry.length), params, field, model).hours
+        arrival = arrival_times(jnp.where(mask, leg_hours, 0.0))
         legs = price_pieces(geometry, arrival[:-1], params, field, model)
     elif model.exact_arrivals:
         arrival, legs = _sail_legs_in_turn(geometry, params, field, model, mask)
     else:
         # Fixed-point sweeps: times from the previous sweep's legs. Leg k's time
-        # is exact after k sweeps; in a forecast that changes over hours, two
-        # sweeps leave errors far below the kernel's float32 resolution.
-        arrival = _arrivals(jnp.where(mask, piece_hours(geometry.length, params), 0.0))
+        # is exact after k sweeps; on the hourly forecast of bench_physics, two
+        # sweeps leave the cost about 1e-6 (relative) from the exact one.
+        arrival = arrival_times(jnp.where(mask, piece_hours(geometry.length, params), 0.0))
         for _ in range(ARRIVAL_SWEEPS):
             legs = price_pieces(geometry, arrival[:-1], params, field, model)
-            arrival = _arrivals(jnp.where(mask, legs.hours, 0.0))
+            arrival = arrival_times(jnp.where(mask, legs.hours, 0.0))
         legs = price_pieces(geometry, arrival[:-1], params, field, model)
     return _assemble(legs, arrival, mask, params, model)
 
@@ -386,8 +413,37 @@ def evaluate_route(points, count, params: CostParams, field: Field, model: CostM
 ARRIVAL_SWEEPS = 2
 
 
-def _arrivals(leg_hours):
+def arrival_times(leg_hours):
+    """``(n,)`` hours since departure at each waypoint from the ``(n-1,)`` hours of the legs."""
     return jnp.concatenate([jnp.zeros((1,), leg_hours.dtype), jnp.cumsum(leg_hours)])
+
+
+def _newton_arrivals(geometry: LegGeometry, guess, params, field, model, mask):
+    """Legs priced once at the guessed departures ``guess[:-1]``, then corrected to the timetable they imply.
+
+    With ``e_k`` the shift of leg k's departure from its guess, ``h_k`` and
+    ``r_k`` its hours and their rate at the guess, the timetable
+    ``a_{k+1} = a_k + h_k + r_k e_k`` gives ``e_{k+1} = (1 + r_k) e_k + m_k``
+    with the guess's mismatch ``m_k = g_k + h_k - g_{k+1}``: an affine
+    recurrence, solved by an associative scan (logarithmic depth, no
+    sequential loop over the legs).
+    """
+    legs = price_pieces(geometry, guess[:-1], params, field, model)
+    rate = jnp.where(mask, legs.hours_rate, 0.0)
+    mismatch = jnp.where(mask, guess[:-1] + legs.hours - guess[1:], 0.0)
+
+    def compose(earlier, later):
+        return later[0] * earlier[0], later[0] * earlier[1] + later[1]
+
+    _, shifts = jax.lax.associative_scan(compose, (1.0 + rate, mismatch))
+    shift = jnp.concatenate([jnp.zeros((1,), shifts.dtype), shifts[:-1]])  # e_k of each leg's departure
+    comfort_shift = shift[:, None] if legs.time_rate.ndim > 1 else shift
+    legs = legs._replace(
+        hours=legs.hours + legs.hours_rate * shift,
+        comfort=legs.comfort + legs.time_rate * comfort_shift,
+        piece_start_hours=legs.piece_start_hours + shift[:, None],
+    )
+    return arrival_times(jnp.where(mask, legs.hours, 0.0)), legs
 
 
 def _sail_legs_in_turn(geometry: LegGeometry, params, field, model, mask):
@@ -400,7 +456,7 @@ def _sail_legs_in_turn(geometry: LegGeometry, params, field, model, mask):
 
     start = jnp.zeros((), geometry.length.dtype)
     _, legs = jax.lax.scan(leg, start, (geometry, mask))
-    return _arrivals(jnp.where(mask, legs.hours, 0.0)), legs
+    return arrival_times(jnp.where(mask, legs.hours, 0.0)), legs
 
 
 def _assemble(legs: LegCosts, arrival, mask, params: CostParams, model: CostModel) -> RouteEvaluation:

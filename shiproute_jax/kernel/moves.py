@@ -20,7 +20,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from .cost import CostModel, CostParams, RouteEvaluation, combine_members, evaluate_route, price_legs
+from .cost import CostModel, CostParams, RouteEvaluation, arrival_times, combine_members, evaluate_route, price_legs
 from .field import Field
 from .land import LandRaster, legs_shortfall, route_leg_shortfall
 
@@ -49,16 +49,28 @@ def _sphere(model: CostModel) -> bool:
 
 
 def make_chain(
-    points, count, context: Context, model: CostModel, has_land: bool, max_leg=None, leg_shortfall=None
+    points,
+    count,
+    context: Context,
+    model: CostModel,
+    has_land: bool,
+    max_leg=None,
+    leg_shortfall=None,
+    guess_arrival=None,
+    guess_sweeps: int = 0,
 ) -> Chain:
     """Evaluate a route exactly (``leg_shortfall`` may be given when already known).
+
+    ``guess_arrival``, ``guess_sweeps``: guessed arrival times (those of the
+    chain a move starts from, or a prediction of the move's), which let a
+    sea-dependent speed be priced in one pass (``evaluate_route``).
 
     Legs longer than ``max_leg`` nm (the paper's split limit) make it
     infeasible. Best routes are tracked by this penalised energy: a coast the
     raster cannot resolve (a port in a narrow gulf) must not freeze the
     record; land is validated exactly with shapely before anything is reported.
     """
-    evaluation = evaluate_route(points, count, context.params, context.field, model)
+    evaluation = evaluate_route(points, count, context.params, context.field, model, guess_arrival, guess_sweeps)
     if leg_shortfall is None:
         if has_land:
             leg_shortfall = route_leg_shortfall(points, count, context.land, _sphere(model))
@@ -137,6 +149,8 @@ class ShiftDeltas(NamedTuple):
     delta: jax.Array  # energy change; inf where the move leaves the field or stretches a leg too far
     shortfall_in: jax.Array  # land shortfall of the new leg k-1
     shortfall_out: jax.Array  # land shortfall of the new leg k
+    hours_in: jax.Array  # hours of the new leg k-1 (from its unchanged departure)
+    hours_out: jax.Array  # hours of the new leg k (from the new leg k-1's arrival)
 
 
 def _later_sensitivity(rate, carry):
@@ -216,7 +230,36 @@ def shift_deltas(
         short_out = legs_shortfall(proposal, after, context.land, sphere)
         old_in, old_out = _around(chain.leg_shortfall, capacity)
         delta = delta + params.land_weight * (short_in + short_out - old_in - old_out)
-    return ShiftDeltas(jnp.where(inside, delta, jnp.inf), short_in, short_out)
+    return ShiftDeltas(jnp.where(inside, delta, jnp.inf), short_in, short_out, leg_in.hours, leg_out.hours)
+
+
+def _owned_legs(accept, old, new_in, new_out):
+    """Per leg ``(n-1,)``: ``new_in``/``new_out`` of the accepted waypoint at its end/start, else ``old``."""
+    return jnp.where(accept[:-1], new_out[:-1], jnp.where(accept[1:], new_in[1:], old))
+
+
+def _select(keep, new: Chain, old: Chain) -> Chain:
+    return jax.tree_util.tree_map(lambda a, b: jnp.where(keep, a, b), new, old)
+
+
+def _route_test(u, proposal_points, movable, chain: Chain, temperature, context, model, has_land, max_leg):
+    """Metropolis on the exact energy of a whole-route proposal: the chain after, accepted, proposed (0 or 1).
+
+    The proposal is priced from the current chain's timetable (one fixed-point
+    sweep, then a Newton step: ``evaluate_route``).
+    """
+    proposal = make_chain(
+        proposal_points,
+        chain.count,
+        context,
+        model,
+        has_land,
+        max_leg,
+        guess_arrival=chain.evaluation.arrival_hours,
+        guess_sweeps=1,
+    )
+    accept = movable & metropolis(u, _delta(proposal.energy, chain.energy), temperature)
+    return _select(accept, proposal, chain), accept.astype(jnp.int32), movable.astype(jnp.int32)
 
 
 def sweep_move(
@@ -247,11 +290,11 @@ def sweep_move(
     accept = movable & metropolis(u[4], delta, temperature)
     new_points = jnp.where(accept[:, None], proposal, points)
     # Waypoints of one parity share no leg, so each accepted shift owns the
-    # two legs around it: their land shortfalls are known exactly.
-    shortfall = chain.leg_shortfall
-    shortfall = jnp.where(accept[1:], deltas.shortfall_in[1:], shortfall)
-    shortfall = jnp.where(accept[:-1], deltas.shortfall_out[:-1], shortfall)
-    new_chain = make_chain(new_points, chain.count, context, model, has_land, max_leg, leg_shortfall=shortfall)
+    # two legs around it: their land shortfalls are known exactly, and their
+    # hours (at frozen departures) predict the new timetable.
+    shortfall = _owned_legs(accept, chain.leg_shortfall, deltas.shortfall_in, deltas.shortfall_out)
+    predicted = arrival_times(_owned_legs(accept, ev.leg_hours, deltas.hours_in, deltas.hours_out))
+    new_chain = make_chain(new_points, chain.count, context, model, has_land, max_leg, shortfall, predicted)
     if joint_test:
         # The worst case is not a sum over legs: shifts judged one by one can
         # together raise another member above the current worst. A second,
@@ -261,7 +304,7 @@ def sweep_move(
         surrogate = jnp.sum(jnp.where(accept, delta, 0.0))
         joint = _delta(new_chain.energy, chain.energy) - surrogate
         keep = (joint == -jnp.inf) | metropolis(u[5, 0], joint, temperature)
-        new_chain = jax.tree_util.tree_map(lambda new, old: jnp.where(keep, new, old), new_chain, chain)
+        new_chain = _select(keep, new_chain, chain)
         accept = accept & keep
     return new_chain, jnp.sum(accept), jnp.sum(movable)
 
@@ -285,11 +328,7 @@ def single_move(
     distance = step_nm * normal_from_uniform(u[4])
     moved = model.geometry.displace(chain.points[k], distance, phi)
     proposal_points = chain.points.at[k].set(moved)
-    proposal = make_chain(proposal_points, chain.count, context, model, has_land, max_leg)
-    movable = chain.count > 2
-    accept = movable & metropolis(u[5], _delta(proposal.energy, chain.energy), temperature)
-    new_chain = jax.tree_util.tree_map(lambda new, old: jnp.where(accept, new, old), proposal, chain)
-    return new_chain, accept.astype(jnp.int32), movable.astype(jnp.int32)
+    return _route_test(u[5], proposal_points, chain.count > 2, chain, temperature, context, model, has_land, max_leg)
 
 
 def bump_move(
@@ -318,8 +357,5 @@ def bump_move(
     profile = jnp.exp(-0.5 * ((index - centre) / width) ** 2) * _interior(chain.count, capacity)
     proposal_points = model.geometry.displace(chain.points, amplitude * profile, jnp.full((capacity,), phi))
     proposal_points = jnp.where(_interior(chain.count, capacity)[:, None], proposal_points, chain.points)
-    proposal = make_chain(proposal_points, chain.count, context, model, has_land, max_leg)
     movable = (chain.count > 2) & (u[5] < probability)
-    accept = movable & metropolis(u[4], _delta(proposal.energy, chain.energy), temperature)
-    new_chain = jax.tree_util.tree_map(lambda new, old: jnp.where(accept, new, old), proposal, chain)
-    return new_chain, accept.astype(jnp.int32), movable.astype(jnp.int32)
+    return _route_test(u[4], proposal_points, movable, chain, temperature, context, model, has_land, max_leg)
