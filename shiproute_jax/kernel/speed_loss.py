@@ -89,7 +89,6 @@ __all__ = [
     "encounter_angle",
     "form_coefficient",
     "froude_number",
-    "kwon_loss_fraction",
     "kwon_speed_change",
     "sector_coefficients",
     "speed_coefficient",
@@ -110,9 +109,10 @@ def _safe_power(x, exponent):
 
 
 def _norm(vector):
-    """Euclidean norm over the last axis, with a zero (not NaN) gradient at 0."""
-    squared = jnp.sum(vector * vector, axis=-1)
-    return _safe_power(squared, 0.5)
+    """Euclidean norm over the last axis (of 2), with a zero (not NaN) gradient at 0."""
+    squared = vector[..., 0] * vector[..., 0] + vector[..., 1] * vector[..., 1]
+    positive = squared > 0
+    return jnp.where(positive, jnp.sqrt(jnp.where(positive, squared, 1.0)), 0.0)
 
 
 def beaufort_from_wind(wind_speed_ms):
@@ -140,11 +140,12 @@ def encounter_angle(heading_unit, weather_vector):
     arguments are ``(..., 2)`` (east, north); neither needs unit length. A zero
     weather vector gives 0 (with a zero gradient), where the loss vanishes anyway.
     """
-    source = -weather_vector
-    calm = jnp.sum(source * source, axis=-1, keepdims=True) == 0
-    source = jnp.where(calm, heading_unit, source)
-    cross = heading_unit[..., 0] * source[..., 1] - heading_unit[..., 1] * source[..., 0]
-    dot = jnp.sum(heading_unit * source, axis=-1)
+    # Components, not reductions over a last axis of 2: this runs at every piece of every proposal.
+    hx, hy = heading_unit[..., 0], heading_unit[..., 1]
+    sx, sy = -weather_vector[..., 0], -weather_vector[..., 1]
+    calm = (sx == 0) & (sy == 0)
+    cross = jnp.where(calm, 0.0, hx * sy - hy * sx)
+    dot = jnp.where(calm, 1.0, hx * sx + hy * sy)
     return jnp.degrees(jnp.arctan2(jnp.abs(cross), dot))
 
 
@@ -225,34 +226,6 @@ def form_coefficient(bn, displacement_m3, loading: str = "laden", hull: str = "g
     return linear * bn + _safe_power(bn, 6.5) / (divisor * jnp.power(displacement_m3, 2.0 / 3.0))
 
 
-def kwon_loss_fraction(
-    speed_kn,
-    wind_vector_ms,
-    wave_vector_m,
-    heading_unit,
-    length_m,
-    block_coefficient,
-    displacement_m3,
-    loading: str = "laden",
-    hull: str = "general",
-    has_wind: bool = True,
-    smooth: bool = True,
-):
-    """``dV / V`` in [0, ``MAX_LOSS_FRACTION``]; arguments as :func:`kwon_speed_change`."""
-    _check(loading, hull)
-    if has_wind:
-        weather = wind_vector_ms
-        bn = beaufort_from_wind(_norm(wind_vector_ms))
-    else:
-        weather = wave_vector_m
-        bn = beaufort_from_wave_height(_norm(wave_vector_m))
-    theta = encounter_angle(heading_unit, weather)
-    c_beta = direction_coefficient(theta, bn, smooth=smooth)
-    c_u = speed_coefficient(froude_number(speed_kn, length_m), block_coefficient, loading)
-    c_form = form_coefficient(bn, displacement_m3, loading, hull)
-    return jnp.clip(c_beta * c_u * c_form / 100.0, 0.0, MAX_LOSS_FRACTION)
-
-
 def kwon_speed_change(
     speed_kn,
     wind_vector_ms,
@@ -280,19 +253,18 @@ def kwon_speed_change(
         "container"; smooth: smoothed direction sectors (default, for
         gradients) or the published steps. All four are static.
     """
-    fraction = kwon_loss_fraction(
-        speed_kn,
-        wind_vector_ms,
-        wave_vector_m,
-        heading_unit,
-        length_m,
-        block_coefficient,
-        displacement_m3,
-        loading=loading,
-        hull=hull,
-        has_wind=has_wind,
-        smooth=smooth,
-    )
+    _check(loading, hull)
+    if has_wind:
+        weather = wind_vector_ms
+        bn = beaufort_from_wind(_norm(wind_vector_ms))
+    else:
+        weather = wave_vector_m
+        bn = beaufort_from_wave_height(_norm(wave_vector_m))
+    theta = encounter_angle(heading_unit, weather)
+    c_beta = direction_coefficient(theta, bn, smooth=smooth)
+    c_u = speed_coefficient(froude_number(speed_kn, length_m), block_coefficient, loading)
+    c_form = form_coefficient(bn, displacement_m3, loading, hull)
+    fraction = jnp.clip(c_beta * c_u * c_form / 100.0, 0.0, MAX_LOSS_FRACTION)  # dV / V
     return -speed_kn * fraction
 
 
