@@ -1,7 +1,10 @@
 """Initial routes for the annealing batch (docs/algorithm.md, seeding).
 
-Without obstacles the straight line is the one initial route. With
-obstacles the batch is seeded from
+Without obstacles the straight line is the one initial route in a uniform
+sea; where the sea varies, sideways *bows* of the straight line join it when
+they are cheaper (the optimum may lie far to one side, in a basin tempering
+from the straight line does not reach). With obstacles the batch is seeded
+from
 
 - a few diverse *corridors* of a time-dependent lattice search over open water
   with the route cost itself (``geography.corridors``): the global search
@@ -45,7 +48,8 @@ def initial_routes(problem, timings: dict | None = None) -> list[Seed]:
     if problem.families:
         return [Seed(name, line, "given") for name, line in problem.families]
     if not problem.obstacles:
-        return [Seed("direct", np.array([problem.start, problem.end]), "direct")]
+        direct = Seed("direct", np.array([problem.start, problem.end]), "direct")
+        return [direct] + bow_seeds(problem, direct)
     timings = {} if timings is None else timings
     t0 = time.perf_counter()
     seeds = corridor_seeds(problem, problem.optimiser.corridors)
@@ -119,6 +123,68 @@ def corridor_seeds(problem, count: int) -> list[Seed]:
     return seeds
 
 
+BOW_DEPTHS = (0.25, 0.5, 0.75)  # peak sideways offset, in straight-line lengths
+BOW_VERTICES = 17
+BOWS_KEPT = 1
+
+
+def bow_seeds(problem, direct: Seed) -> list[Seed]:
+    """Up to ``BOWS_KEPT`` sideways bows of the straight line that cost less than it; none in a uniform sea.
+
+    Each bow is the straight line offset sideways by ``depth * L sin(pi s)``
+    (``s`` in [0, 1] along it, ``L`` its length), to either side, for each
+    of ``BOW_DEPTHS``. In a uniform sea none is tried: there the straight
+    line anneals to the closed-form optima (docs/model.md). The bows inside the field are priced exactly; the cheapest
+    that beats the straight line is kept. On the four-vortex Zermelo case
+    the straight line alone anneals to 9.09 h; with the bow north, 8.93 h
+    (best known 8.95).
+    """
+    if not _sea_varies(problem.kernel_field()):
+        return []
+    from .solver import evaluate_exact
+
+    ends = problem.route_on_turn(np.array([problem.start, problem.end]))
+    bows = [
+        Seed(f"bow {side * depth:+g}", _bow(problem, ends, side * depth), "bow")
+        for depth in BOW_DEPTHS
+        for side in (1.0, -1.0)
+    ]
+    from .problem import waypoints_of
+
+    bows = [bow for bow in bows if _inside_field(problem, bow.polyline)]
+    bows = [bow for bow in bows if waypoints_of(problem, bow.polyline)[0] <= problem.capacity]
+    if not bows:
+        return []
+    line = densified(problem, [direct] + bows)
+    costs = [evaluate_exact(problem, route) for route in line]
+    best = [i for i in np.argsort([cost.S for cost in costs[1:]]) if costs[i + 1].feasible]
+    return [bows[i] for i in best[:BOWS_KEPT] if costs[i + 1].S < costs[0].S or not costs[0].feasible]
+
+
+def _sea_varies(field) -> bool:
+    """Whether any channel of the field (or of its currents) takes more than one value."""
+    values = np.asarray(field.values)
+    flat = values.reshape(-1, values.shape[-1])
+    if np.any(flat.max(axis=0) > flat.min(axis=0)):
+        return True
+    return field.current is not None and _sea_varies(field.current)
+
+
+def _bow(problem, ends: np.ndarray, depth: float) -> np.ndarray:
+    """The straight line from ``ends[0]`` to ``ends[1]`` bowed ``depth`` lengths to its left (right if negative)."""
+    scale = np.ones(2)
+    if problem.geometry == "sphere":  # a local frame in nm, good enough for a seed
+        scale = np.array([60.0 * np.cos(np.radians(float(np.mean(ends[:, 1])))), 60.0])
+    a, b = ends[0] * scale, ends[1] * scale
+    along = b - a
+    left = np.array([-along[1], along[0]])
+    s = np.linspace(0.0, 1.0, BOW_VERTICES)[:, None]
+    points = a + s * along + depth * np.sin(np.pi * s) * left
+    points = points / scale
+    points[0], points[-1] = ends[0], ends[1]
+    return points
+
+
 def _near_nodes(points, path_points, width_nm: float, problem) -> np.ndarray:
     """``(N,)`` True for lattice nodes within ``width_nm`` of the path's nodes."""
     from scipy.spatial import cKDTree
@@ -154,17 +220,10 @@ def densified(problem, seeds: list[Seed]) -> list[np.ndarray]:
 
 def _inside_field(problem, polyline) -> bool:
     """Every vertex (hence, the box being convex, every leg) inside the field's extent."""
-    x, y = problem.field.x, problem.field.y
+    from .io.field_loading import within_axis
+
     points = np.asarray(polyline, dtype=np.float64)
-    tolerance = 1e-9 * max(float(x[-1] - x[0]), float(y[-1] - y[0]), 1.0)
-    return bool(
-        np.all(
-            (points[:, 0] >= x[0] - tolerance)
-            & (points[:, 0] <= x[-1] + tolerance)
-            & (points[:, 1] >= y[0] - tolerance)
-            & (points[:, 1] <= y[-1] + tolerance)
-        )
-    )
+    return within_axis(problem.field.x, points[:, 0]) and within_axis(problem.field.y, points[:, 1])
 
 
 def _no_route_message(problem) -> str:

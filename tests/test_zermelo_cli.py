@@ -6,7 +6,8 @@ bilinear (and, for Techy's flow, linear-in-time) sampling is exact, the
 four-vortex field on a 0.05 grid. The optima are derived in
 ``tests/zermelo.py`` from the formulas alone (``tests/test_zermelo_reference.py``
 checks the derivations); here the solver, started as a user starts it
-(``shiproute solve scenario.toml --out r.json`` in a fresh process), must come
+(``shiproute solve scenario.toml --out r.json`` in a fresh process, the
+package of this checkout, no compilation cache), must come
 within 0.3 % of them, or for the four vortices reach 8.96 h or better. Each
 run's wall time is printed (``pytest -s``), not asserted: numbers belong in
 benchmarks, and a timed assertion fails on a loaded machine.
@@ -22,6 +23,7 @@ the piece's length (e.g. +0.28 % on the analytic Techy path with 20 legs and
 from __future__ import annotations
 
 import json
+import os
 import pathlib
 import subprocess
 import sys
@@ -32,7 +34,7 @@ import pytest
 import xarray as xr
 import zermelo as z
 
-SHIPROUTE = pathlib.Path(sys.executable).with_name("shiproute")
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 TOLERANCE = 3e-3
 FOUR_VORTEX_TARGET_HOURS = 8.96
 
@@ -83,9 +85,11 @@ def cold_solve(name: str, folder: pathlib.Path):
     scenario = write_scenario(folder, start, end, spacing, pieces)
     out = folder / "r.json"
     began = time.perf_counter()
-    done = subprocess.run(
-        [str(SHIPROUTE), "solve", str(scenario), "--out", str(out), "-q"], capture_output=True, text=True, timeout=600
-    )
+    # The checkout under test, not whichever copy the environment installed; cold: no compilation cache.
+    path = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
+    env = dict(os.environ, PYTHONPATH=path, SHIPROUTE_CACHE="off")
+    command = [sys.executable, "-m", "shiproute_jax.cli", "solve", str(scenario), "--out", str(out), "-q"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=600, env=env)
     wall = time.perf_counter() - began
     assert done.returncode == 0, done.stderr
     result = json.loads(out.read_text())
@@ -106,11 +110,6 @@ def test_a_cold_solve_comes_within_three_per_mille_of_the_analytic_optimum(name,
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="open sea gets only the straight route as seed: the solve ends in the basin near 9.08 h; "
-    "the lattice corridor search (run today only when there are obstacles) finds 8.92 h",
-    strict=False,
-)
 def test_a_cold_solve_of_the_four_vortices_reaches_the_best_known_time(tmp_path):
     result, wall = cold_solve("four_vortex", tmp_path)
     assert result["feasible"] is True

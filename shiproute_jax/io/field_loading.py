@@ -661,7 +661,7 @@ def _check_covers_route(current: Field, wave_offset: float, geometry, start, end
     low, high = np.array([xs.min(), points[:, 1].min()]), np.array([xs.max(), points[:, 1].max()])
     global_x = sphere and is_periodic(current.x)
     if not all(
-        _within(axis, value) or (axis is current.x and global_x)
+        within_axis(axis, value) or (axis is current.x and global_x)
         for axis, value in ((current.x, low[0]), (current.x, high[0]), (current.y, low[1]), (current.y, high[1]))
     ):
         x_name, y_name = ("longitude", "latitude") if sphere else ("x", "y")
@@ -669,7 +669,7 @@ def _check_covers_route(current: Field, wave_offset: float, geometry, start, end
             f"{source}: currents file {origin!r} covers {_describe_extent(current, sphere)}, but the straight route "
             f"from start to end spans {x_name} in [{low[0]:g}, {high[0]:g}], {y_name} in [{low[1]:g}, {high[1]:g}]"
         )
-    if not current.steady and not _within(current.hours, wave_offset):
+    if not current.steady and not within_axis(current.hours, wave_offset):
         first, last = float(current.hours[0] - wave_offset), float(current.hours[-1] - wave_offset)
         raise InfeasibleProblemError(
             f"{source}: currents file {origin!r} covers {first:g} .. {last:g} h after departure, which misses departure"
@@ -698,10 +698,14 @@ def _describe_extent(field: Field, sphere: bool) -> str:
     return f"{x_name} in [{field.x[0]:g}, {field.x[-1]:g}], {y_name} in [{field.y[0]:g}, {field.y[-1]:g}]"
 
 
-def _within(axis: np.ndarray, value: float) -> bool:
-    # The same tolerance as field.sample's inside flag, so both agree.
+def within_axis(axis: np.ndarray, value) -> bool:
+    """Whether ``value`` (a number or an array: every one of them) lies within the ascending ``axis``.
+
+    The same tolerance as field.sample's inside flag, so both agree.
+    """
     tolerance = 1e-6 * (axis[-1] - axis[0])
-    return bool(axis[0] - tolerance <= value <= axis[-1] + tolerance)
+    value = np.asarray(value)
+    return bool(np.all((axis[0] - tolerance <= value) & (value <= axis[-1] + tolerance)))
 
 
 def check_inside(
@@ -721,15 +725,15 @@ def check_inside(
     x, y = float(point[0]), float(point[1])
     x_field = wrap_longitude(x, field) if sphere else x
     # A global field covers every longitude, the cell across its seam included.
-    x_inside = (sphere and is_periodic(field.x)) or _within(field.x, x_field)
-    if not (x_inside and _within(field.y, y)):
+    x_inside = (sphere and is_periodic(field.x)) or within_axis(field.x, x_field)
+    if not (x_inside and within_axis(field.y, y)):
         raise InfeasibleProblemError(
             f"{origin}: {what} ({x!r}, {y!r}) lies outside the field's extent {_describe_extent(field, sphere)}"
         )
     if hours_since_departure is None or field.steady:
         return
     hours = loaded.departure_offset_hours + float(hours_since_departure)
-    if not _within(field.hours, hours):
+    if not within_axis(field.hours, hours):
         raise InfeasibleProblemError(f"{origin}: {what} {_describe_time(loaded, hours)}")
 
 
