@@ -10,15 +10,19 @@ and the same time-dependent gridded sea (waves and wind), four ways in one run:
 * ``speed loss``: plus Kwon's (2008) speed loss, smoothed sectors;
 * ``both``: currents and speed loss.
 
-Each is compiled first, then timed over ``--repeats`` rounds (median,
+All four are compiled first, then timed over ``--repeats`` rounds each,
+taken in turn (constant, currents, speed loss, both, constant, ...), so that a
+change of load on a shared machine falls on every variant alike (median,
 ``block_until_ready``); the ratio column is the baseline's proposals per second
 over the variant's, i.e. the cost of one proposal relative to the constant-speed
-kernel (the target is at most 1.5).
+kernel (the target is at most 1.5). The load average is printed with the table.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
+import os
 import pathlib
 import sys
 import time
@@ -80,7 +84,8 @@ def variant_model(name: str, samples_per_leg: int):
     return field, model
 
 
-def measure(name: str, chains: int, capacity: int, samples_per_leg: int, steps: int, repeats: int) -> dict:
+def prepare(name: str, chains: int, capacity: int, samples_per_leg: int, steps: int) -> dict:
+    """The variant's batch, compiled and run once: a dict with ``run()`` (one timed round) and its figures."""
     K = 8
     G = max(1, chains // K)
     field, model = variant_model(name, samples_per_leg)
@@ -119,21 +124,19 @@ def measure(name: str, chains: int, capacity: int, samples_per_leg: int, steps: 
     t0 = time.perf_counter()
     state, stats = tempering_round(state, schedule, context, config, model, False)
     jax.block_until_ready(state)
-    compile_s = time.perf_counter() - t0
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        state, stats = tempering_round(state, schedule, context, config, model, False)
-        jax.block_until_ready(state)
-        times.append(time.perf_counter() - t0)
-    median = float(np.median(times))
-    return dict(
-        variant=name,
-        chains=G * K,
-        compile_s=compile_s,
-        round_s=median,
-        proposals_per_s=float(stats.proposals) / median,
-        feasible=float(np.mean(np.asarray(state.chains.feasible))),
+    record = dict(variant=name, chains=G * K, compile_s=time.perf_counter() - t0, times=[], state=state)
+    record["run"] = functools.partial(timed_round, record, schedule, context, config, model)
+    return record
+
+
+def timed_round(record: dict, schedule, context, config, model) -> None:
+    """One round from the record's state; its time, proposals and feasible share go into the record."""
+    t0 = time.perf_counter()
+    state, stats = tempering_round(record["state"], schedule, context, config, model, False)
+    jax.block_until_ready(state)
+    record["times"].append(time.perf_counter() - t0)
+    record.update(
+        state=state, proposals=float(stats.proposals), feasible=float(np.mean(np.asarray(state.chains.feasible)))
     )
 
 
@@ -151,15 +154,20 @@ def main(argv=None):
     )
     print("| kernel | compile s | round s | proposals/s | time per proposal vs constant speed | chains feasible |")
     print("|---|---|---|---|---|---|")
+    records = [prepare(name, args.chains, args.capacity, args.samples_per_leg, args.steps) for name in VARIANTS]
+    for _ in range(args.repeats):
+        for record in records:
+            record["run"]()
     baseline = None
-    for name in VARIANTS:
-        r = measure(name, args.chains, args.capacity, args.samples_per_leg, args.steps, args.repeats)
-        baseline = baseline or r["proposals_per_s"]
+    for r in records:
+        round_s = float(np.median(r["times"]))
+        rate = r["proposals"] / round_s
+        baseline = baseline or rate
         print(
-            f"| {name} | {r['compile_s']:.2f} | {r['round_s']:.3f} | {r['proposals_per_s']:.3g} | "
-            f"{baseline / r['proposals_per_s']:.2f}x | {r['feasible']:.2f} |",
-            flush=True,
+            f"| {r['variant']} | {r['compile_s']:.2f} | {round_s:.3f} | {rate:.3g} | "
+            f"{baseline / rate:.2f}x | {r['feasible']:.2f} |"
         )
+    print(f"\nload average (1, 5, 15 min): {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
 if __name__ == "__main__":

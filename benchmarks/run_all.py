@@ -36,6 +36,7 @@ BENCHMARKS = {
     "field_test": ("benchmarks/bench_field_test.py", ["--seeds", "0,1,2"], False),
     "cli": ("benchmarks/bench_cli.py", [], False),
     "devices": ("benchmarks/bench_devices.py", [], False),
+    "physics": ("benchmarks/bench_physics.py", [], False),
 }
 QUICK_EXTRA = {"kernel": ["--chains", "64,256"], "cli": ["--repeats", "1"]}
 
