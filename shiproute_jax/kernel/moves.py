@@ -262,13 +262,19 @@ def _route_test(u, proposal_points, movable, chain: Chain, temperature, context,
     return _select(accept, proposal, chain), accept.astype(jnp.int32), movable.astype(jnp.int32)
 
 
+class Shift(NamedTuple):
+    """The numbers of a waypoint shift at one chain's level: Metropolis temperature, step (nm), share along +-z."""
+
+    temperature: jax.Array
+    step_nm: jax.Array
+    guided_fraction: jax.Array
+
+
 def sweep_move(
     key,
     chain: Chain,
     parity,
-    temperature,
-    step_nm,
-    guided_fraction,
+    shift: Shift,
     context: Context,
     model: CostModel,
     has_land: bool,
@@ -276,6 +282,7 @@ def sweep_move(
     min_leg=None,
 ):
     """Red-black waypoint shifts for all interior waypoints ``k % 2 == parity``."""
+    temperature, step_nm, guided_fraction = shift
     points, ev = chain.points, chain.evaluation
     capacity = points.shape[0]
     joint_test = model.layout.members > 1 and model.ensemble == "worst"
@@ -309,18 +316,9 @@ def sweep_move(
     return new_chain, jnp.sum(accept), jnp.sum(movable)
 
 
-def single_move(
-    key,
-    chain: Chain,
-    temperature,
-    step_nm,
-    guided_fraction,
-    context: Context,
-    model: CostModel,
-    has_land: bool,
-    max_leg=None,
-):
+def single_move(key, chain: Chain, shift: Shift, context: Context, model: CostModel, has_land: bool, max_leg=None):
     """The paper's move: one random interior waypoint, shifted, exact Metropolis test."""
+    temperature, step_nm, guided_fraction = shift
     u = uniform_draws(key, (6,))
     interior_count = jnp.maximum(chain.count - 2, 1)
     k = jnp.minimum(1 + jnp.floor(u[0] * interior_count).astype(jnp.int32), interior_count)

@@ -26,7 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .cost import CostModel
-from .moves import Chain, Context, bump_move, make_chain, single_move, sweep_move
+from .moves import Chain, Context, Shift, bump_move, make_chain, single_move, sweep_move
 from .route import adapt_waypoints
 
 TARGET_ACCEPTANCE = 0.3
@@ -139,12 +139,14 @@ def _update_trips(level, last_extreme, trips, K):
 
 
 def _sweep(key, chain, temperature, step_nm, context, index, guided, max_leg, min_leg, model, has_land):
-    return sweep_move(key, chain, index % 2, temperature, step_nm, guided, context, model, has_land, max_leg, min_leg)
+    return sweep_move(
+        key, chain, index % 2, Shift(temperature, step_nm, guided), context, model, has_land, max_leg, min_leg
+    )
 
 
 def _single(key, chain, temperature, step_nm, context, index, guided, max_leg, model, has_land):
     del index
-    return single_move(key, chain, temperature, step_nm, guided, context, model, has_land, max_leg)
+    return single_move(key, chain, Shift(temperature, step_nm, guided), context, model, has_land, max_leg)
 
 
 def _bump(key, chain, temperature, bump_nm, context, index, probability, max_leg, model, has_land):
