@@ -57,7 +57,7 @@ def _without(route: np.ndarray, drop) -> np.ndarray:
 
 
 def _cheapest_removal(route, leg: int, evaluate):
-    """The clear route with the fewest loops among those that drop waypoints around ``leg`` (or None)."""
+    """The cheapest clear route among those that drop waypoints around ``leg`` (None if none is clear)."""
     n = route.shape[0]
     best = None
     for offsets in REMOVALS:

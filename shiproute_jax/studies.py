@@ -240,8 +240,10 @@ def _study(problem: Problem, axes: StudyAxes, seed, progress, memory_limit, budg
         entries += chunk_entries
         evaluations += outcome.evaluations
         diagnostics = diagnostics or outcome.diagnostics
-    shape = (len(axes.alphas or [None]), len(departures), len(combos) // (len(axes.alphas or [None]) * len(departures)))
-    _borrow_from_neighbours(setup, entries, combos, shape)
+    members = 1 if setup.weightings is None else len(setup.weightings)
+    _borrow_from_neighbours(
+        setup, entries, combos, (len(combos) // (len(departures) * members), len(departures), members)
+    )
     return Study(entries, time.perf_counter() - wall, evaluations, diagnostics, axes, chunks=len(starts))
 
 
@@ -285,14 +287,23 @@ def _borrow_from_neighbours(setup: _Setup, entries: list, combos: list, shape: t
     where it came from (``borrowed_from``).
     """
     strides = [shape[1] * shape[2], shape[2], 1]
+    # A neighbour's route is priced again only once it has changed: the entry
+    # itself can only have become cheaper since, so an unchanged neighbour
+    # that did not beat it still would not.
+    version = [0] * len(entries)
+    priced = {}
     for _ in range(NEIGHBOUR_PASSES):
         changed = False
         for i in range(len(entries)):
             where = np.unravel_index(i, shape)
             for axis, stride in enumerate(strides):
                 for step in (-1, 1):
-                    if 0 <= where[axis] + step < shape[axis]:
-                        changed |= _borrow(setup, entries, combos, i, i + step * stride)
+                    j = i + step * stride
+                    if 0 <= where[axis] + step < shape[axis] and priced.get((i, j)) != version[j]:
+                        priced[i, j] = version[j]
+                        if _borrow(setup, entries, combos, i, j):
+                            version[i] += 1
+                            changed = True
         if not changed:
             return
 

@@ -101,11 +101,9 @@ def test_two_host_devices_give_the_same_routes_as_one():
     np.testing.assert_allclose(np.array(full1[1]), np.array(full2[1]), rtol=2e-3)
 
 
-def test_study_larger_than_its_memory_limit_runs_in_chunks_with_the_same_results():
-    from shiproute_jax.solver import working_capacity
-    from shiproute_jax.studies import chunk_size, run_study, study_memory_bytes
-
-    problem = create_problem(
+def _quick_beam_problem():
+    """The beam case with a short budget: a study of a few alphas in seconds."""
+    return create_problem(
         [0, 0],
         [100, 0],
         wave=[0.0, 1.2],
@@ -115,6 +113,13 @@ def test_study_larger_than_its_memory_limit_runs_in_chunks_with_the_same_results
         spacing=10.0,
         optimiser=OptimiserConfig(rounds=8, refine_rounds=1, steps_per_round=10, polish_steps=10),
     )
+
+
+def test_study_larger_than_its_memory_limit_runs_in_chunks_with_the_same_results():
+    from shiproute_jax.solver import working_capacity
+    from shiproute_jax.studies import chunk_size, run_study, study_memory_bytes
+
+    problem = _quick_beam_problem()
     alphas = [0.6, 0.75, 0.88]
     whole = run_study(problem, alphas=alphas, seed=0)
     initial = [np.array([[0.0, 0.0], [100.0, 0.0]])]
@@ -153,16 +158,7 @@ def test_a_stuck_entry_borrows_its_neighbours_route_and_says_so():
     from shiproute_jax.solver import evaluate_exact
     from shiproute_jax.studies import _borrow_from_neighbours, _Setup
 
-    problem = create_problem(
-        [0, 0],
-        [100, 0],
-        wave=[0.0, 1.2],
-        speed=10.0,
-        alpha=0.8,
-        comfort_model="beam",
-        spacing=10.0,
-        optimiser=OptimiserConfig(rounds=8, refine_rounds=1, steps_per_round=10, polish_steps=10),
-    )
+    problem = _quick_beam_problem()
     alphas = [0.74, 0.75, 0.76]
     study = sweep_alpha(problem, alphas, seed=0)
     entries = list(study.entries)
