@@ -45,6 +45,7 @@ from .kernel.tempering import (
     tempering_round,
 )
 from .problem import Problem, warn_if_ill_posed
+from .process_limits import release_compiled_code_if_needed
 
 FINISH_CANDIDATES = 3  # routes (best first, from distinct seeds) polished against the exact coast
 FINISH_WITHIN = 1.03  # ... if within 3 % of the best
@@ -723,6 +724,7 @@ def run_batch(
     (:class:`PhasePlan`); without, the batch runs as one. See :class:`Batch`
     for the order of the problems.
     """
+    release_compiled_code_if_needed()
     opt = config or problem.optimiser
     batch = build_batch(problem, initial, alphas, departures, member_weights, problem_ids, combos)
     runtime = runtime_for(problem, batch)
@@ -947,6 +949,7 @@ def solve(problem: Problem, seed: int | None = None, progress: bool = False) -> 
     from .seeding import densified, initial_routes
 
     wall = time.perf_counter()
+    release_compiled_code_if_needed()
     seed = problem.optimiser.seed if seed is None else int(seed)
     check_endpoints(problem)
     notes = warn_if_ill_posed(problem)

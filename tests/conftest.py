@@ -4,16 +4,29 @@ use the independent reference in ``benchmarks/baselines/reference_cost.py``."""
 import os
 import sys
 
+import pytest
+
 REPO_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 if REPO_ROOT not in sys.path:
     sys.path.insert(0, REPO_ROOT)
 
-# No persistent compile cache in the test session. The command-line entry
-# points (run in-process here, and as subprocesses) enable JAX's on-disk
-# compilation cache; in the full suite, writing or reading one executable of
-# the per-problem-budget batch then crashed the process inside XLA
-# (compilation_cache.put/get_executable_and_time: abort or segfault), with a
-# shared and with a fresh private cache alike, while the same test passes with
-# the cache alone. Until that is understood the suite runs without it;
-# subprocesses inherit the setting. An explicit SHIPROUTE_CACHE is kept.
+# No persistent compile cache in the test session: the tests then do not
+# depend on what earlier runs left on disk. The command-line entry points
+# (run in-process here, and as subprocesses) would otherwise enable JAX's
+# on-disk compilation cache; subprocesses inherit the setting. An explicit
+# SHIPROUTE_CACHE is kept.
 os.environ.setdefault("SHIPROUTE_CACHE", "off")
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_runtest_teardown(item, nextitem):
+    """Free compiled code before the process runs out of memory mappings.
+
+    The suite compiles thousands of distinct executables in one process; each
+    holds a few mappings, and at Linux's default cap (65530) the next XLA
+    compilation segfaulted (at 91 % of the run, in whichever test was there).
+    See :mod:`shiproute_jax.process_limits`.
+    """
+    from shiproute_jax.process_limits import release_compiled_code_if_needed
+
+    release_compiled_code_if_needed(share=0.4)
