@@ -280,34 +280,37 @@ def _price_pieces_in_turn(
     Q = model.samples_per_leg
     piece_length = legs.length / Q
     has_current = model.layout.current is not None
+    leg_axes = len(start_hours.shape)
+    # The pieces are a scan, not an unrolled loop: the compiled program (and
+    # its compile time, which dominated cold solves with 8 or 16 pieces) no
+    # longer grows with the number of pieces.
+    pieces = (jnp.moveaxis(legs.piece_points, leg_axes, 0), jnp.moveaxis(legs.piece_tangents, leg_axes, 0))
+
+    def piece(time, item):
+        point, tangent = item
+        channels, inside = sample_sea(field, model.layout, params, point, time)
+        calm_heading = tangent
+        if has_current:
+            current, inside_current = sample_sea(field.current, model.layout.current, params, point, time)
+            inside = inside & inside_current
+            _, calm_heading, _ = over_ground(params.speed, current, tangent)
+        water = water_speed(channels, calm_heading, params, model)
+        if has_current:
+            ground, heading, headway = over_ground(water, current, tangent)
+        else:  # water speed is at least a tenth of the calm-water speed: always headway
+            ground, heading, headway = water, tangent, jnp.ones(water.shape, bool)
+        z = response_vector(channels, params, model.layout.has_wind)
+        hours = piece_length / ground
+        return time + hours, (hours, model.piece_comfort(z, heading, piece_length), inside, headway, z, time)
 
     def sail(start):
-        time = start
-        hours, comfort, inside, headway, zs, starts = [], [], [], [], [], []
-        for j in range(Q):
-            point, tangent = legs.piece_points[..., j, :], legs.piece_tangents[..., j, :]
-            channels, inside_j = sample_sea(field, model.layout, params, point, time)
-            calm_heading = tangent
-            if has_current:
-                current, inside_c = sample_sea(field.current, model.layout.current, params, point, time)
-                inside_j = inside_j & inside_c
-                _, calm_heading, _ = over_ground(params.speed, current, tangent)
-            water = water_speed(channels, calm_heading, params, model)
-            if has_current:
-                ground, heading, headway_j = over_ground(water, current, tangent)
-            else:  # water speed is at least a tenth of the calm-water speed: always headway
-                ground, heading, headway_j = water, tangent, jnp.ones(water.shape, bool)
-            z = response_vector(channels, params, model.layout.has_wind)
-            comfort.append(model.piece_comfort(z, heading, piece_length))
-            hours.append(piece_length / ground)
-            inside.append(inside_j), headway.append(headway_j), zs.append(z), starts.append(time)
-            time = time + hours[-1]
-        return (sum(hours), sum(comfort)), (inside, headway, zs, starts)
+        _, (hours, comfort, inside, headway, zs, starts) = jax.lax.scan(piece, start, pieces)
+        return (jnp.sum(hours, axis=0), jnp.sum(comfort, axis=0)), (inside, headway, zs, starts)
 
     (hours, comfort), (hours_rate, comfort_rate), (inside, headway, zs, starts) = jax.jvp(
         sail, (start_hours,), (jnp.ones_like(start_hours),), has_aux=True
     )
-    piece_inside, piece_headway = jnp.stack(inside, axis=-1), jnp.stack(headway, axis=-1)
+    piece_inside, piece_headway = jnp.moveaxis(inside, 0, -1), jnp.moveaxis(headway, 0, -1)
     return LegCosts(
         length=legs.length,
         tangent=legs.tangent,
@@ -316,8 +319,8 @@ def _price_pieces_in_turn(
         time_rate=comfort_rate,
         inside=jnp.all(piece_inside, axis=-1),
         piece_points=legs.piece_points,
-        piece_start_hours=jnp.stack(starts, axis=-1),
-        z=jnp.stack(zs, axis=len(start_hours.shape)),
+        piece_start_hours=jnp.moveaxis(starts, 0, -1),
+        z=jnp.moveaxis(zs, 0, leg_axes),
         hours_rate=hours_rate,
         headway=jnp.all(piece_headway, axis=-1),
         piece_inside=piece_inside,
