@@ -105,7 +105,10 @@ def _check(loading: str, hull: str = "general") -> None:
 def _safe_power(x, exponent):
     """``x^exponent`` for ``x >= 0`` with a finite (zero) gradient at ``x = 0``."""
     positive = x > 0
-    return jnp.where(positive, jnp.power(jnp.where(positive, x, 1.0), exponent), 0.0)
+    # exp(e log x) rather than x**e: the same value, and its derivative reuses
+    # the value (jnp.power's computes a second power), which matters because
+    # every piece of every proposal differentiates Kwon's model in time.
+    return jnp.where(positive, jnp.exp(exponent * jnp.log(jnp.where(positive, x, 1.0))), 0.0)
 
 
 def _norm(vector):
@@ -256,12 +259,13 @@ def kwon_speed_change(
     _check(loading, hull)
     if has_wind:
         weather = wind_vector_ms
-        bn = beaufort_from_wind(_norm(wind_vector_ms))
+        squared = wind_vector_ms[..., 0] * wind_vector_ms[..., 0] + wind_vector_ms[..., 1] * wind_vector_ms[..., 1]
+        # (U / 0.836)^(2/3) as (U^2 / 0.836^2)^(1/3): no square root to differentiate.
+        bn = jnp.clip(_safe_power(squared / BEAUFORT_WIND_MS**2, 1.0 / 3.0), 0.0, BEAUFORT_MAX)
     else:
         weather = wave_vector_m
         bn = beaufort_from_wave_height(_norm(wave_vector_m))
-    theta = encounter_angle(heading_unit, weather)
-    c_beta = direction_coefficient(theta, bn, smooth=smooth)
+    c_beta = direction_coefficient(encounter_angle(heading_unit, weather), bn, smooth=smooth)
     c_u = speed_coefficient(froude_number(speed_kn, length_m), block_coefficient, loading)
     c_form = form_coefficient(bn, displacement_m3, loading, hull)
     fraction = jnp.clip(c_beta * c_u * c_form / 100.0, 0.0, MAX_LOSS_FRACTION)  # dV / V
