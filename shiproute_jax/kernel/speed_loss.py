@@ -111,9 +111,14 @@ def _safe_power(x, exponent):
     return jnp.where(positive, jnp.exp(exponent * jnp.log(jnp.where(positive, x, 1.0))), 0.0)
 
 
+def _squared_norm(vector):
+    """Squared Euclidean norm over a last axis of 2, from components (no reduction)."""
+    return vector[..., 0] * vector[..., 0] + vector[..., 1] * vector[..., 1]
+
+
 def _norm(vector):
     """Euclidean norm over the last axis (of 2), with a zero (not NaN) gradient at 0."""
-    squared = vector[..., 0] * vector[..., 0] + vector[..., 1] * vector[..., 1]
+    squared = _squared_norm(vector)
     positive = squared > 0
     return jnp.where(positive, jnp.sqrt(jnp.where(positive, squared, 1.0)), 0.0)
 
@@ -259,9 +264,9 @@ def kwon_speed_change(
     _check(loading, hull)
     if has_wind:
         weather = wind_vector_ms
-        squared = wind_vector_ms[..., 0] * wind_vector_ms[..., 0] + wind_vector_ms[..., 1] * wind_vector_ms[..., 1]
         # (U / 0.836)^(2/3) as (U^2 / 0.836^2)^(1/3): no square root to differentiate.
-        bn = jnp.clip(_safe_power(squared / BEAUFORT_WIND_MS**2, 1.0 / 3.0), 0.0, BEAUFORT_MAX)
+        squared = _squared_norm(wind_vector_ms) / BEAUFORT_WIND_MS**2
+        bn = jnp.clip(_safe_power(squared, 1.0 / 3.0), 0.0, BEAUFORT_MAX)
     else:
         weather = wave_vector_m
         bn = beaufort_from_wave_height(_norm(wave_vector_m))
