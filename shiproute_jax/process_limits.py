@@ -12,7 +12,8 @@ rather than an error. The test suite of this project met it at 91 %.
 :func:`release_compiled_code_if_needed` counts the process's mappings and,
 once they pass a share of the cap, drops JAX's caches of compiled functions
 (``jax.clear_caches``), which unmaps their code. Nothing is lost but time:
-a function used again is compiled again. The solvers call it on entry.
+a function used again is compiled again. ``solver.run_batch`` (under every
+solve and study) calls it on entry.
 Elsewhere than Linux (no ``/proc``) it does nothing.
 """
 

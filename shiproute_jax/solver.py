@@ -949,7 +949,6 @@ def solve(problem: Problem, seed: int | None = None, progress: bool = False) -> 
     from .seeding import densified, initial_routes
 
     wall = time.perf_counter()
-    release_compiled_code_if_needed()
     seed = problem.optimiser.seed if seed is None else int(seed)
     check_endpoints(problem)
     notes = warn_if_ill_posed(problem)
