@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -127,23 +128,30 @@ def _bracket(axis, position, uniform: bool):
     return index, fraction, inside
 
 
-def _bilinear(values, it, ix, iy, fx, fy):
-    """Bilinear interpolation of ``values[(nt, ny, nx, C)]`` in time slice ``it``.
+def _corners(values, it, ix, iy, times: int):
+    """The ``times`` x 2 x 2 grid values around a sample (time slices from ``it``): one gather.
 
-    Indexing all axes at once matters: under ``vmap`` a slice ``values[it]``
-    would gather a whole slab per sample. An ensemble's ``(M, nt, ny, nx, C)``
-    gives ``(M, C)``: one gather fetches every member.
+    One block per sample rather than a gather per corner and time slice:
+    under ``vmap`` each indexing becomes a gather whose cost on a CPU is
+    mostly per index, so eight small gathers cost about eight times one
+    larger one. Indices are in range (``_bracket`` clips them), so the block
+    holds exactly the corner values. An ensemble's ``(M, nt, ny, nx, C)``
+    gives every member at once.
     """
+    channels = values.shape[-1]
+    it = jnp.asarray(it, ix.dtype)
+    zero = jnp.zeros_like(ix)  # start indices of one integer type (int64 under x64)
     if values.ndim == 5:
-        v00 = values[:, it, iy, ix]
-        v01 = values[:, it, iy, ix + 1]
-        v10 = values[:, it, iy + 1, ix]
-        v11 = values[:, it, iy + 1, ix + 1]
-    else:
-        v00 = values[it, iy, ix]
-        v01 = values[it, iy, ix + 1]
-        v10 = values[it, iy + 1, ix]
-        v11 = values[it, iy + 1, ix + 1]
+        start = (zero, it, iy, ix, zero)
+        size = (values.shape[0], times, 2, 2, channels)
+        block = jax.lax.dynamic_slice(values, start, size)
+        return jnp.moveaxis(block, 0, 3)  # (times, 2, 2, M, C)
+    return jax.lax.dynamic_slice(values, (it, iy, ix, zero), (times, 2, 2, channels))
+
+
+def _bilinear(block, fx, fy):
+    """Bilinear interpolation within one time slice's ``(2, 2, ...)`` corner block (rows y, columns x)."""
+    v00, v01, v10, v11 = block[0, 0], block[0, 1], block[1, 0], block[1, 1]
     bottom = v00 + fx * (v01 - v00)
     top = v10 + fx * (v11 - v10)
     return bottom + fy * (top - bottom)
@@ -167,11 +175,12 @@ def sample(field: Field, layout: FieldLayout, position, hours):
     iy, fy, inside_y = _bracket(field.y, position[1], layout.uniform_y)
     inside = inside_x & inside_y
     if layout.steady:
-        values = _bilinear(field.values, 0, ix, iy, fx, fy)
+        values = _bilinear(_corners(field.values, 0, ix, iy, 1)[0], fx, fy)
         return values, jnp.zeros_like(values), inside
     it, ft, inside_t = _bracket(field.hours, hours, layout.uniform_t)
-    before = _bilinear(field.values, it, ix, iy, fx, fy)
-    after = _bilinear(field.values, it + 1, ix, iy, fx, fy)
+    block = _corners(field.values, it, ix, iy, 2)
+    before = _bilinear(block[0], fx, fy)
+    after = _bilinear(block[1], fx, fy)
     rate = (after - before) / (field.hours[it + 1] - field.hours[it])
     return before + ft * (after - before), rate, inside & inside_t
 
