@@ -345,6 +345,7 @@ def test_shift_deltas_are_first_order_exact_on_an_unsteady_field_with_currents(t
 def test_a_route_priced_from_a_nearby_timetable_matches_the_full_recomputation(tmp_path):
     """The kernel prices a move's route once, at the old chain's arrival times, plus a Newton step on the timetable."""
     from shiproute_jax.kernel.cost import evaluate_route
+    from shiproute_jax.kernel.moves import predict_arrivals
 
     scenario, _, route = build_case("plane-both-unsteady", tmp_path)
     problem = load_problem(scenario)
@@ -362,10 +363,16 @@ def test_a_route_priced_from_a_nearby_timetable_matches_the_full_recomputation(t
         # one fixed-point sweep from the old timetable (as whole-route moves do), then the Newton step
         warm = evaluate_route(jnp.asarray(moved), count, params, field, model, old.arrival_hours, 1)
         cold = evaluate_route(jnp.asarray(moved), count, params, field, model)  # two sweeps from constant speed
+        # no sweep: the old legs' hours scaled by their new lengths, then the Newton step (as whole-route moves do)
+        guess = predict_arrivals(old, jnp.asarray(moved), model)
+        predicted = evaluate_route(jnp.asarray(moved), count, params, field, model, guess, 0)
     warm_error, cold_error = abs(float(warm.S) / float(full.S) - 1.0), abs(float(cold.S) / float(full.S) - 1.0)
-    print("relative error of the cost: warm", warm_error, "cold", cold_error)
+    predicted_error = abs(float(predicted.S) / float(full.S) - 1.0)
+    print("relative error of the cost: warm", warm_error, "predicted", predicted_error, "cold", cold_error)
     assert warm_error < 1e-5 and warm_error <= 2.0 * cold_error, (warm_error, cold_error)
+    assert predicted_error < 1e-5 and predicted_error <= 2.0 * cold_error, (predicted_error, cold_error)
     assert np.allclose(warm.arrival_hours, full.arrival_hours, rtol=0, atol=1e-4)
+    assert np.allclose(predicted.arrival_hours, full.arrival_hours, rtol=0, atol=1e-4)
 
 
 # --------------------------------------------------------------------------

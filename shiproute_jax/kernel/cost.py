@@ -189,19 +189,25 @@ def leg_geometry(a, b, model: CostModel) -> LegGeometry:
     return LegGeometry(length, tangent, points, tangents)
 
 
-def price_legs(a, b, start_hours, params: CostParams, field: Field, model: CostModel) -> LegCosts:
+def price_legs(
+    a, b, start_hours, params: CostParams, field: Field, model: CostModel, with_rates: bool = True
+) -> LegCosts:
     """Price legs ``a -> b`` (any leading shape) departing at ``start_hours`` (hours since departure).
 
     Each leg is cut into ``Q`` equal pieces; each piece is sampled at its own
     first point at its own arrival time and charged with its own tangent.
+    ``with_rates=False`` (static) leaves the time rates zero for callers that
+    need only hours and comfort: it saves differentiating every piece in time.
     """
-    return price_pieces(leg_geometry(a, b, model), start_hours, params, field, model)
+    return price_pieces(leg_geometry(a, b, model), start_hours, params, field, model, with_rates)
 
 
-def price_pieces(legs: LegGeometry, start_hours, params: CostParams, field: Field, model: CostModel) -> LegCosts:
-    """Price legs of known geometry departing at ``start_hours``."""
+def price_pieces(
+    legs: LegGeometry, start_hours, params: CostParams, field: Field, model: CostModel, with_rates: bool = True
+) -> LegCosts:
+    """Price legs of known geometry departing at ``start_hours`` (``with_rates``: see :func:`price_legs`)."""
     if not model.constant_speed:
-        return _price_pieces_in_turn(legs, start_hours, params, field, model)
+        return _price_pieces_in_turn(legs, start_hours, params, field, model, with_rates)
     Q = model.samples_per_leg
     piece_length = legs.length / Q
     hours_each = piece_hours(piece_length, params)
@@ -256,66 +262,128 @@ def over_ground(water, current, tangent):
     ``g = c . t + sqrt(u^2 - (c x t)^2)``; the heading is the unit vector of
     ``g t - c``; no headway where ``u <= |c x t|`` or ``g <= 0``.
     """
-    along = jnp.sum(current * tangent, axis=-1)
-    cross = current[..., 0] * tangent[..., 1] - current[..., 1] * tangent[..., 0]
+    # Component arithmetic, stacked only at the end: on a CPU, elementwise
+    # work on arrays whose last axis is 2 runs several times slower (it
+    # vectorises over that axis), and this runs at every piece.
+    cx, cy, tx, ty = current[..., 0], current[..., 1], tangent[..., 0], tangent[..., 1]
+    along = cx * tx + cy * ty
+    cross = cx * ty - cy * tx
     room = water * water - cross * cross
     ground = along + jnp.sqrt(jnp.where(room > 0, room, 1.0))
     headway = (room > 0) & (ground > 0)
     ground = jnp.where(headway, ground, water)
-    through_water = ground[..., None] * tangent - current
-    size = jnp.sqrt(jnp.maximum(jnp.sum(through_water * through_water, axis=-1), 1e-30))
-    return ground, through_water / size[..., None], headway
+    east, north = ground * tx - cx, ground * ty - cy
+    size = jnp.sqrt(jnp.maximum(east * east + north * north, 1e-30))
+    return ground, jnp.stack([east / size, north / size], axis=-1), headway
+
+
+def _response_by_components(channels, params: CostParams, has_wind: bool):
+    """:func:`response_vector` for deterministic channels, written out by components (see :func:`over_ground`)."""
+
+    def times(tensor, e, n):
+        return e * tensor[..., 0, 0] + n * tensor[..., 1, 0], e * tensor[..., 0, 1] + n * tensor[..., 1, 1]
+
+    east, north = times(params.Zw, channels[..., 0], channels[..., 1])
+    if has_wind:
+        wind_east, wind_north = times(params.Zv, channels[..., 2], channels[..., 3])
+        east, north = east + wind_east, north + wind_north
+    return jnp.stack([east, north], axis=-1)
+
+
+def _sample_with_rates(field: Field, layout: FieldLayout, params: CostParams, points, hours):
+    """Channels, their time rates (per hour) and inside flags at (point, time) pairs of any leading shape."""
+    shape = points.shape[:-1]
+    sampler = jax.vmap(lambda p, t: sample(field, layout, p, t))
+    values, rates, inside = sampler(points.reshape(-1, 2), (hours + params.departure_offset).reshape(-1))
+    tail = values.shape[1:]
+    return values.reshape(shape + tail), rates.reshape(shape + tail), inside.reshape(shape)
+
+
+def _piece_terms(channels, current, tangent, piece_length, params: CostParams, model: CostModel):
+    """Hours and comfort of pieces (any leading shape) from what is sampled at their first points.
+
+    The speed through the water follows from the speed-loss model at the
+    heading the ship would hold at its calm-water speed; the current then
+    sets the speed over ground, the time and the heading the comfort model
+    sees. Returns ``(hours, comfort), (headway, z)``.
+    """
+    calm_heading = tangent
+    if current is not None:
+        _, calm_heading, _ = over_ground(params.speed, current, tangent)
+    water = water_speed(channels, calm_heading, params, model)
+    if current is not None:
+        ground, heading, headway = over_ground(water, current, tangent)
+    else:  # water speed is at least a tenth of the calm-water speed: always headway
+        ground, heading, headway = water, tangent, jnp.ones(water.shape, bool)
+    if model.layout.members > 1:
+        z = response_vector(channels, params, model.layout.has_wind)
+    else:
+        z = _response_by_components(channels, params, model.layout.has_wind)
+    return (piece_length / ground, model.piece_comfort(z, heading, piece_length)), (headway, z)
+
+
+PIECES_UNROLLED = 4  # pieces per trip of the scan: fused together, and a compiled size that stays bounded
 
 
 def _price_pieces_in_turn(
-    legs: LegGeometry, start_hours, params: CostParams, field: Field, model: CostModel
+    legs: LegGeometry, start_hours, params: CostParams, field: Field, model: CostModel, with_rates: bool = True
 ) -> LegCosts:
     """Pieces whose speed depends on what they meet (speed loss, currents): sailed one after another.
 
-    Each piece's sample is taken when the ship gets there; its speed through
-    the water follows from the speed-loss model at the heading the ship would
-    hold at its calm-water speed; the current then sets its speed over
-    ground, its time and its heading (which the comfort model sees).
+    Each piece's sample is taken when the ship gets there: a ``lax.scan`` over
+    the pieces carries the clock (``PIECES_UNROLLED`` per trip, so the compiled
+    program does not grow with ``Q``). Comfort, headings and time rates then
+    follow for all pieces at once from the samples the scan took.
+
+    Time rates (``with_rates``) by the chain rule rather than by
+    differentiating the scan: with ``a_q``, ``b_q`` the rates of piece q's
+    hours and comfort at its own start (from the sampler's time rates of the
+    sea and the current), its start moves by ``D_q = prod_{j<q} (1 + a_j)``
+    per hour of the leg's departure, so the leg's rates are ``sum a_q D_q``
+    and ``sum b_q D_q``: the derivative forward mode through the scan gives,
+    at a fraction of its cost (benchmarks/bench_physics.py).
     """
     Q = model.samples_per_leg
     piece_length = legs.length / Q
-    has_current = model.layout.current is not None
+    current_layout = model.layout.current
     leg_axes = len(start_hours.shape)
-    # The pieces are a scan, not an unrolled loop: the compiled program (and
-    # its compile time, which dominated cold solves with 8 or 16 pieces) no
-    # longer grows with the number of pieces.
-    pieces = (jnp.moveaxis(legs.piece_points, leg_axes, 0), jnp.moveaxis(legs.piece_tangents, leg_axes, 0))
+    points = jnp.moveaxis(legs.piece_points, leg_axes, 0)  # (Q, L..., 2)
+    tangents = jnp.moveaxis(legs.piece_tangents, leg_axes, 0)
+
+    def samples(point, time):
+        sea = _sample_with_rates(field, model.layout, params, point, time)
+        if current_layout is None:
+            return sea, (None, None, None)
+        return sea, _sample_with_rates(field.current, current_layout, params, point, time)
 
     def piece(time, item):
         point, tangent = item
-        channels, inside = sample_sea(field, model.layout, params, point, time)
-        calm_heading = tangent
-        if has_current:
-            current, inside_current = sample_sea(field.current, model.layout.current, params, point, time)
-            inside = inside & inside_current
-            _, calm_heading, _ = over_ground(params.speed, current, tangent)
-        water = water_speed(channels, calm_heading, params, model)
-        if has_current:
-            ground, heading, headway = over_ground(water, current, tangent)
-        else:  # water speed is at least a tenth of the calm-water speed: always headway
-            ground, heading, headway = water, tangent, jnp.ones(water.shape, bool)
-        z = response_vector(channels, params, model.layout.has_wind)
-        hours = piece_length / ground
-        return time + hours, (hours, model.piece_comfort(z, heading, piece_length), inside, headway, z, time)
+        sea, flow = samples(point, time)
+        (hours, _), _ = _piece_terms(sea[0], flow[0], tangent, piece_length, params, model)
+        return time + hours, (hours, time, sea, flow)
 
-    def sail(start):
-        _, (hours, comfort, inside, headway, zs, starts) = jax.lax.scan(piece, start, pieces)
-        return (jnp.sum(hours, axis=0), jnp.sum(comfort, axis=0)), (inside, headway, zs, starts)
+    _, (hours, starts, sea, flow) = jax.lax.scan(piece, start_hours, (points, tangents), unroll=min(Q, PIECES_UNROLLED))
+    (channels, channel_rates, inside), (current, current_rates, inside_current) = sea, flow
+    if current_layout is not None:
+        inside = inside & inside_current
 
-    (hours, comfort), (hours_rate, comfort_rate), (inside, headway, zs, starts) = jax.jvp(
-        sail, (start_hours,), (jnp.ones_like(start_hours),), has_aux=True
-    )
+    def terms(channels, current):
+        return _piece_terms(channels, current, tangents, piece_length, params, model)
+
+    if with_rates:
+        (_, comfort), (hours_change, comfort_change), (headway, zs) = jax.jvp(
+            terms, (channels, current), (channel_rates, current_rates), has_aux=True
+        )
+        hours_rate, comfort_rate = _chained_rates(hours_change, comfort_change)
+    else:
+        (_, comfort), (headway, zs) = terms(channels, current)
+        hours_rate, comfort_rate = jnp.zeros_like(hours[0]), jnp.zeros_like(comfort[0])
     piece_inside, piece_headway = jnp.moveaxis(inside, 0, -1), jnp.moveaxis(headway, 0, -1)
     return LegCosts(
         length=legs.length,
         tangent=legs.tangent,
-        hours=hours,
-        comfort=comfort,
+        hours=jnp.sum(hours, axis=0),
+        comfort=jnp.sum(comfort, axis=0),
         time_rate=comfort_rate,
         inside=jnp.all(piece_inside, axis=-1),
         piece_points=legs.piece_points,
@@ -326,6 +394,21 @@ def _price_pieces_in_turn(
         piece_inside=piece_inside,
         piece_headway=piece_headway,
     )
+
+
+def _chained_rates(hours_change, comfort_change):
+    """A leg's rates from its pieces' own (``(Q, ...)``): ``sum_q a_q D_q``, ``D_0 = 1``, ``D_{q+1} = D_q (1 + a_q)``.
+
+    ``comfort_change`` may carry a trailing member axis.
+    """
+    moved = jnp.ones_like(hours_change[0])
+    hours_rate, comfort_rate = jnp.zeros_like(hours_change[0]), jnp.zeros_like(comfort_change[0])
+    members = comfort_change.ndim > hours_change.ndim
+    for a, b in zip(hours_change, comfort_change):  # Q is static and small: elementwise, fused
+        hours_rate = hours_rate + a * moved
+        comfort_rate = comfort_rate + b * (moved[..., None] if members else moved)
+        moved = moved * (1.0 + a)
+    return hours_rate, comfort_rate
 
 
 class RouteEvaluation(NamedTuple):
@@ -391,7 +474,7 @@ def evaluate_route(
         legs = legs._replace(piece_start_hours=legs.piece_start_hours + arrival[:-1, None])
     elif guess_arrival is not None and not model.exact_arrivals:
         for _ in range(guess_sweeps):
-            hours = price_pieces(geometry, guess_arrival[:-1], params, field, model).hours
+            hours = price_pieces(geometry, guess_arrival[:-1], params, field, model, with_rates=False).hours
             guess_arrival = arrival_times(jnp.where(mask, hours, 0.0))
         arrival, legs = _newton_arrivals(geometry, guess_arrival, params, field, model, mask)
     elif model.time_independent_speed:

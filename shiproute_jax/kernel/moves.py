@@ -189,10 +189,11 @@ def shift_deltas(
     index = jnp.arange(capacity)
     before = points[jnp.maximum(index - 1, 0)]
     after = points[jnp.minimum(index + 1, capacity - 1)]
-    leg_in = price_legs(before, proposal, ev.arrival_hours[jnp.maximum(index - 1, 0)], params, context.field, model)
-    leg_out = price_legs(
-        proposal, after, ev.arrival_hours[jnp.maximum(index - 1, 0)] + leg_in.hours, params, context.field, model
-    )
+    # Only the new legs' hours and comfort are needed here (the later legs'
+    # sensitivity comes from the chain's own rates), so no time derivatives.
+    departure_in = ev.arrival_hours[jnp.maximum(index - 1, 0)]
+    leg_in = price_legs(before, proposal, departure_in, params, context.field, model, with_rates=False)
+    leg_out = price_legs(proposal, after, departure_in + leg_in.hours, params, context.field, model, with_rates=False)
     alpha = params.alpha
     ensemble = model.layout.members > 1
     member = (lambda a: a[:, None]) if ensemble else (lambda a: a)
@@ -242,11 +243,24 @@ def _select(keep, new: Chain, old: Chain) -> Chain:
     return jax.tree_util.tree_map(lambda a, b: jnp.where(keep, a, b), new, old)
 
 
+def predict_arrivals(old: RouteEvaluation, proposal_points, model: CostModel):
+    """Arrival times of a whole-route proposal if every leg kept its speed: its hours scaled by its new length.
+
+    A move shifts waypoints by a fraction of a leg, so each leg's speed barely
+    changes; the prediction's error is of the order of the change of speed
+    times the change of length, and the Newton step of ``evaluate_route``
+    leaves an error of second order in that.
+    """
+    new_length, _ = model.geometry.segment(proposal_points[:-1], proposal_points[1:])
+    scale = jnp.where(old.lengths > 0, new_length / jnp.where(old.lengths > 0, old.lengths, 1.0), 1.0)
+    return arrival_times(old.leg_hours * scale)
+
+
 def _route_test(u, proposal_points, movable, chain: Chain, temperature, context, model, has_land, max_leg):
     """Metropolis on the exact energy of a whole-route proposal: the chain after, accepted, proposed (0 or 1).
 
-    The proposal is priced from the current chain's timetable (one fixed-point
-    sweep, then a Newton step: ``evaluate_route``).
+    The proposal is priced once, at the timetable :func:`predict_arrivals`
+    predicts, then corrected by a Newton step (``evaluate_route``).
     """
     proposal = make_chain(
         proposal_points,
@@ -255,8 +269,7 @@ def _route_test(u, proposal_points, movable, chain: Chain, temperature, context,
         model,
         has_land,
         max_leg,
-        guess_arrival=chain.evaluation.arrival_hours,
-        guess_sweeps=1,
+        guess_arrival=predict_arrivals(chain.evaluation, proposal_points, model),
     )
     accept = movable & metropolis(u, _delta(proposal.energy, chain.energy), temperature)
     return _select(accept, proposal, chain), accept.astype(jnp.int32), movable.astype(jnp.int32)

@@ -157,16 +157,23 @@ def encounter_angle(heading_unit, weather_vector):
     return jnp.degrees(jnp.arctan2(jnp.abs(cross), dot))
 
 
+def _sector_values(bn):
+    """``C_beta`` of the head, bow, beam and following sectors at ``bn``: a tuple of four arrays."""
+    # Four arrays rather than one stacked on a last axis of 4: elementwise work
+    # on such a short last axis is several times slower on a CPU, and this runs
+    # at every piece of every proposal.
+    bow = 1.7 - 0.03 * (bn - 4.0) ** 2
+    beam = 0.9 - 0.06 * (bn - 6.0) ** 2
+    following = 0.4 - 0.03 * (bn - 8.0) ** 2
+    return (jnp.ones_like(bn),) + tuple(jnp.maximum(sector, 0.0) / 2.0 for sector in (bow, beam, following))
+
+
 def sector_coefficients(bn):
     """``C_beta`` of the head, bow, beam and following sectors at ``bn``, stacked on a last axis of 4.
 
     The published ``2 C_beta`` polynomials, halved and clamped at 0.
     """
-    head = jnp.ones_like(bn)
-    bow = 1.7 - 0.03 * (bn - 4.0) ** 2
-    beam = 0.9 - 0.06 * (bn - 6.0) ** 2
-    following = 0.4 - 0.03 * (bn - 8.0) ** 2
-    return jnp.maximum(jnp.stack([2.0 * head, bow, beam, following], axis=-1), 0.0) / 2.0
+    return jnp.stack(_sector_values(bn), axis=-1)
 
 
 def _smoothstep(t):
@@ -183,14 +190,14 @@ def direction_coefficient(theta_deg, bn, smooth: bool = True):
     30, 60 and 150 deg, identical to the step farther away.
     """
     theta_deg, bn = jnp.broadcast_arrays(theta_deg, bn)
-    sectors = sector_coefficients(bn)
+    sectors = _sector_values(bn)
     if not smooth:
         index = sum((theta_deg > bound).astype(jnp.int32) for bound in SECTOR_BOUNDS_DEG)
-        return jnp.take_along_axis(sectors, index[..., None], axis=-1)[..., 0]
-    value = sectors[..., 0]
+        return jnp.take_along_axis(jnp.stack(sectors, axis=-1), index[..., None], axis=-1)[..., 0]
+    value = sectors[0]
     for i, bound in enumerate(SECTOR_BOUNDS_DEG):
         t = (theta_deg - bound + SMOOTH_HALF_WIDTH_DEG) / (2.0 * SMOOTH_HALF_WIDTH_DEG)
-        value = value + (sectors[..., i + 1] - sectors[..., i]) * _smoothstep(t)
+        value = value + (sectors[i + 1] - sectors[i]) * _smoothstep(t)
     return value
 
 
