@@ -343,28 +343,12 @@ def _price_pieces_in_turn(
     and ``sum b_q D_q``: the derivative forward mode through the scan gives,
     at a fraction of its cost (benchmarks/bench_physics.py).
     """
-    Q = model.samples_per_leg
-    piece_length = legs.length / Q
-    current_layout = model.layout.current
+    piece_length = legs.length / model.samples_per_leg
     leg_axes = len(start_hours.shape)
-    points = jnp.moveaxis(legs.piece_points, leg_axes, 0)  # (Q, L..., 2)
-    tangents = jnp.moveaxis(legs.piece_tangents, leg_axes, 0)
-
-    def samples(point, time):
-        sea = _sample_with_rates(field, model.layout, params, point, time)
-        if current_layout is None:
-            return sea, (None, None, None)
-        return sea, _sample_with_rates(field.current, current_layout, params, point, time)
-
-    def piece(time, item):
-        point, tangent = item
-        sea, flow = samples(point, time)
-        (hours, _), _ = _piece_terms(sea[0], flow[0], tangent, piece_length, params, model)
-        return time + hours, (hours, time, sea, flow)
-
-    _, (hours, starts, sea, flow) = jax.lax.scan(piece, start_hours, (points, tangents), unroll=min(Q, PIECES_UNROLLED))
+    tangents = jnp.moveaxis(legs.piece_tangents, leg_axes, 0)  # (Q, L..., 2)
+    hours, starts, sea, flow = _sail_pieces(legs, start_hours, piece_length, params, field, model)
     (channels, channel_rates, inside), (current, current_rates, inside_current) = sea, flow
-    if current_layout is not None:
+    if model.layout.current is not None:
         inside = inside & inside_current
 
     def terms(channels, current):
@@ -394,6 +378,30 @@ def _price_pieces_in_turn(
         piece_inside=piece_inside,
         piece_headway=piece_headway,
     )
+
+
+def _sail_pieces(legs: LegGeometry, start_hours, piece_length, params: CostParams, field: Field, model: CostModel):
+    """The clock over a leg's pieces: ``(hours, starts)`` and the sea and current samples, each ``(Q, L...)`` first.
+
+    The samples come with their time rates and inside flags (the current's are
+    None without currents).
+    """
+    Q, current_layout = model.samples_per_leg, model.layout.current
+    leg_axes = len(start_hours.shape)
+    points = jnp.moveaxis(legs.piece_points, leg_axes, 0)
+    tangents = jnp.moveaxis(legs.piece_tangents, leg_axes, 0)
+
+    def piece(time, item):
+        point, tangent = item
+        sea = _sample_with_rates(field, model.layout, params, point, time)
+        flow = (None, None, None)
+        if current_layout is not None:
+            flow = _sample_with_rates(field.current, current_layout, params, point, time)
+        (hours, _), _ = _piece_terms(sea[0], flow[0], tangent, piece_length, params, model)
+        return time + hours, (hours, time, sea, flow)
+
+    _, sailed = jax.lax.scan(piece, start_hours, (points, tangents), unroll=min(Q, PIECES_UNROLLED))
+    return sailed
 
 
 def _chained_rates(hours_change, comfort_change):

@@ -189,8 +189,7 @@ def shift_deltas(
     index = jnp.arange(capacity)
     before = points[jnp.maximum(index - 1, 0)]
     after = points[jnp.minimum(index + 1, capacity - 1)]
-    # Only the new legs' hours and comfort are needed here (the later legs'
-    # sensitivity comes from the chain's own rates), so no time derivatives.
+    # No time rates: the later legs' sensitivity comes from the chain's own.
     departure_in = ev.arrival_hours[jnp.maximum(index - 1, 0)]
     leg_in = price_legs(before, proposal, departure_in, params, context.field, model, with_rates=False)
     leg_out = price_legs(proposal, after, departure_in + leg_in.hours, params, context.field, model, with_rates=False)
