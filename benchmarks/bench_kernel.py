@@ -37,6 +37,7 @@ from shiproute_jax.kernel.tempering import init_ladder, tempering_round  # noqa:
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 TEMPERATURES = 8
+MAX_REPLICAS = 64
 
 
 def gridded_dataset(nt=49, n=128):
@@ -61,9 +62,12 @@ def gridded_dataset(nt=49, n=128):
 def measure(problem, route, chains: int, steps: int = 40, repeats: int = 3) -> dict:
     """Proposals/s of ``chains`` chains (groups of TEMPERATURES levels), every group starting from ``route``."""
     groups = max(1, chains // TEMPERATURES)
-    opt = problem.optimiser.replace(replicas=groups, temperatures=TEMPERATURES, steps_per_round=steps)
+    # At most MAX_REPLICAS replicas per problem (the optimiser's bound): more
+    # groups are copies of the same problem, which the kernel runs alike.
+    replicas = min(groups, MAX_REPLICAS)
+    opt = problem.optimiser.replace(replicas=replicas, temperatures=TEMPERATURES, steps_per_round=steps)
     problem = problem.replace(optimiser=opt)
-    batch = solver.build_batch(problem, [route], [problem.alpha])
+    batch = solver.build_batch(problem, [route], [problem.alpha] * (groups // replicas))
     runtime = solver.runtime_for(problem, batch)
     state, context, scale = solver.start_state(
         problem, batch, runtime, solver.stream_keys(0, batch.ids, runtime.replicas, 0)
