@@ -249,6 +249,38 @@ def test_smooth_sectors_match_steps_away_from_boundaries():
             assert np.all(smooth >= sectors.min() - 1e-12) and np.all(smooth <= sectors.max() + 1e-12)
 
 
+@pytest.mark.parametrize("has_wind", [True, False])
+def test_the_arctangent_free_form_is_the_same_function(has_wind):
+    """The kernel evaluates the smoothed sectors without an arctangent where it does not differentiate them."""
+    rng = np.random.default_rng(11)
+    n = 20000
+    heading_rad = rng.uniform(0.0, 2.0 * np.pi, n)
+    heading = np.stack([np.cos(heading_rad), np.sin(heading_rad)], axis=1)
+    # half the samples within 4 deg of a sector bound (the blend windows), half anywhere; some calm
+    theta = np.where(np.arange(n) < n // 2, rng.choice(sl.SECTOR_BOUNDS_DEG, n) + rng.uniform(-4, 4, n), 0.0)
+    theta = np.where(np.arange(n) < n // 2, theta, rng.uniform(0.0, 180.0, n))
+    side = rng.choice([-1.0, 1.0], n)
+    comes_from = heading_rad + side * np.radians(theta)
+    size = rng.uniform(0.0, 30.0 if has_wind else 12.0, (n, 1))
+    weather = -np.stack([np.cos(comes_from), np.sin(comes_from)], axis=1) * size
+    weather[:10] = 0.0
+    with jax.enable_x64(True):
+
+        def loss(weather, heading, arctangent):
+            wind, waves = (weather, jnp.zeros_like(weather)) if has_wind else (None, weather)
+            return sl.kwon_speed_change(
+                14.0, wind, waves, heading, 180.0, 0.7, 3e4, has_wind=has_wind, arctangent=arctangent
+            )
+
+        args = (jnp.asarray(weather), jnp.asarray(heading))
+        with_atan, without = loss(*args, True), loss(*args, False)
+        assert np.max(np.abs(np.asarray(with_atan - without))) < 1e-12
+        assert float(jnp.min(with_atan)) < -0.5  # real losses were compared, not only zeros
+        gradient = jax.vmap(jax.grad(loss, argnums=(0, 1)), in_axes=(0, 0, None))
+        for g_atan, g_free in zip(gradient(*args, True), gradient(*args, False)):
+            assert np.max(np.abs(np.asarray(g_atan - g_free))) < 1e-9
+
+
 def test_gradients_finite_with_smooth_sectors():
     def f(speed, wind, heading_deg, length, cb, disp):
         rad = jnp.radians(heading_deg)

@@ -45,6 +45,7 @@ are static Python arguments, the ship's numbers are arrays.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -148,13 +149,17 @@ def encounter_angle(heading_unit, weather_vector):
     arguments are ``(..., 2)`` (east, north); neither needs unit length. A zero
     weather vector gives 0 (with a zero gradient), where the loss vanishes anyway.
     """
+    cross, dot = _encounter_components(heading_unit, weather_vector)
+    return jnp.degrees(jnp.arctan2(jnp.abs(cross), dot))
+
+
+def _encounter_components(heading_unit, weather_vector):
+    """``h x s`` and ``h . s`` with ``s = -weather`` the direction the weather comes from (calm: 0 and 1)."""
     # Components, not reductions over a last axis of 2: this runs at every piece of every proposal.
     hx, hy = heading_unit[..., 0], heading_unit[..., 1]
     sx, sy = -weather_vector[..., 0], -weather_vector[..., 1]
     calm = (sx == 0) & (sy == 0)
-    cross = jnp.where(calm, 0.0, hx * sy - hy * sx)
-    dot = jnp.where(calm, 1.0, hx * sx + hy * sy)
-    return jnp.degrees(jnp.arctan2(jnp.abs(cross), dot))
+    return jnp.where(calm, 0.0, hx * sy - hy * sx), jnp.where(calm, 1.0, hx * sx + hy * sy)
 
 
 def _sector_values(bn):
@@ -197,6 +202,35 @@ def direction_coefficient(theta_deg, bn, smooth: bool = True):
     value = sectors[0]
     for i, bound in enumerate(SECTOR_BOUNDS_DEG):
         t = (theta_deg - bound + SMOOTH_HALF_WIDTH_DEG) / (2.0 * SMOOTH_HALF_WIDTH_DEG)
+        value = value + (sectors[i + 1] - sectors[i]) * _smoothstep(t)
+    return value
+
+
+_BLEND_TAN_LIMIT = 0.06  # beyond tan(3.4 deg): outside every blend window of +-SMOOTH_HALF_WIDTH_DEG
+
+
+def _smooth_direction_from_components(cross, dot, bn):
+    """``direction_coefficient(theta, bn, smooth=True)`` from ``|h x s|`` and ``h . s`` (``theta = atan2``), without it.
+
+    Each blend needs ``theta - bound`` only inside its window of +-3 deg: there
+    ``tan(theta - bound) = (|x| cos b - d sin b) / (d cos b + |x| sin b)`` (no
+    normalising), and ``atan`` of a number below 0.06 is its series to
+    ``x^9`` (error below 1e-14). Outside the window the tangent is clamped, so
+    the blend is exactly 0 or 1, as the step's. The arctangent is the costliest
+    operation of the model, and it runs at every piece with its derivative.
+    """
+    sectors = _sector_values(bn)
+    value = sectors[0]
+    for i, bound in enumerate(SECTOR_BOUNDS_DEG):
+        cos_b, sin_b = math.cos(math.radians(bound)), math.sin(math.radians(bound))
+        across = cross * cos_b - dot * sin_b
+        along = dot * cos_b + cross * sin_b
+        ahead = along > 0
+        ratio = across / jnp.where(ahead, along, 1.0)
+        x = jnp.where(ahead, jnp.clip(ratio, -_BLEND_TAN_LIMIT, _BLEND_TAN_LIMIT), jnp.sign(across) * _BLEND_TAN_LIMIT)
+        x2 = x * x
+        angle = x * (1.0 + x2 * (-1.0 / 3.0 + x2 * (1.0 / 5.0 + x2 * (-1.0 / 7.0 + x2 / 9.0))))
+        t = (jnp.degrees(angle) + SMOOTH_HALF_WIDTH_DEG) / (2.0 * SMOOTH_HALF_WIDTH_DEG)
         value = value + (sectors[i + 1] - sectors[i]) * _smoothstep(t)
     return value
 
@@ -253,6 +287,7 @@ def kwon_speed_change(
     hull: str = "general",
     has_wind: bool = True,
     smooth: bool = True,
+    arctangent: bool = True,
 ):
     """Speed change ``F = -dV`` (knots, <= 0) by Kwon (2008); see docs/model.md, Speed loss.
 
@@ -267,6 +302,10 @@ def kwon_speed_change(
       loading: "laden" (or "normal") or "ballast"; hull: "general" or
         "container"; smooth: smoothed direction sectors (default, for
         gradients) or the published steps. All four are static.
+      arctangent (static, smoothed sectors only): the encounter angle by its
+        arctangent (cheaper to differentiate) or, False, the blends from the
+        angle's tangent near each bound (cheaper to evaluate; the same values
+        to 1e-14, :func:`_smooth_direction_from_components`).
     """
     _check(loading, hull)
     if has_wind:
@@ -277,7 +316,11 @@ def kwon_speed_change(
     else:
         weather = wave_vector_m
         bn = beaufort_from_wave_height(_norm(wave_vector_m))
-    c_beta = direction_coefficient(encounter_angle(heading_unit, weather), bn, smooth=smooth)
+    if smooth and not arctangent:
+        cross, dot = _encounter_components(heading_unit, weather)
+        c_beta = _smooth_direction_from_components(jnp.abs(cross), dot, bn)
+    else:
+        c_beta = direction_coefficient(encounter_angle(heading_unit, weather), bn, smooth=smooth)
     c_u = speed_coefficient(froude_number(speed_kn, length_m), block_coefficient, loading)
     c_form = form_coefficient(bn, displacement_m3, loading, hull)
     fraction = jnp.clip(c_beta * c_u * c_form / 100.0, 0.0, MAX_LOSS_FRACTION)  # dV / V
@@ -308,7 +351,7 @@ class KwonSpeedLoss:
     def __post_init__(self):
         _check(self.loading, self.hull)
 
-    def speed_change(self, speed_kn, sampled_channels, heading_unit, particulars: ShipParticulars):
+    def speed_change(self, speed_kn, sampled_channels, heading_unit, particulars: ShipParticulars, arctangent=True):
         """``F`` in knots (<= 0) at each sample; ``sampled_channels`` is ``(..., 2 or 4)``."""
         wind = sampled_channels[..., 2:4] if self.has_wind else None
         return kwon_speed_change(
@@ -323,4 +366,5 @@ class KwonSpeedLoss:
             hull=self.hull,
             has_wind=self.has_wind,
             smooth=self.smooth,
+            arctangent=arctangent,
         )
