@@ -572,6 +572,7 @@ def mutated_scenario(draw) -> dict:
     return data
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 @settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow]
 )

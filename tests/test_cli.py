@@ -89,6 +89,7 @@ def test_evaluate_reads_a_geojson_linestring(scenario, tmp_path, capsys):
     assert cost["T"] == pytest.approx(expected_length / 10.0, rel=1e-12)
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 def test_sweep_writes_every_alpha(scenario, tmp_path, capsys):
     out = tmp_path / "sweep.json"
     code, _, err = run(["sweep", scenario, "--alpha", "0.8,0.88", "--out", out, "-q"], capsys)

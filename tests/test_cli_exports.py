@@ -197,6 +197,7 @@ def ensemble_scenario(tmp_path):
     return scenario
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 def test_ensemble_worst_reports_every_member_and_optimises_the_largest(ensemble_scenario, tmp_path, capsys):
     out = tmp_path / "worst.json"
     code, err = _run(["solve", ensemble_scenario, "--out", out, "--ensemble", "worst", "-q"], capsys)

@@ -165,6 +165,7 @@ def _worst_case_lp(alpha, u, L, members, n_directions=721):
     return res.fun
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 def test_worst_case_optimum_matches_a_linear_programme_and_beats_every_single_member_route():
     heights, directions = (1.2, 1.2), (90.0, 45.0)
     members = [h * np.array([np.cos(np.radians(d)), np.sin(np.radians(d))]) for h, d in zip(heights, directions)]
@@ -243,6 +244,7 @@ def test_scenario_keys_choose_the_ensemble_objective(tmp_path):
         load_problem(_scenario(tmp_path, "member_weights = [1, true]"))
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 def test_cli_reports_the_members_and_sweeps_them(tmp_path):
     scenario = _scenario(tmp_path, 'ensemble = "worst"')
     out = tmp_path / "r.json"

@@ -6,6 +6,7 @@ import os
 import sys
 
 import numpy as np
+import pytest
 import xarray as xr
 from shapely.geometry import Polygon, box
 
@@ -46,6 +47,7 @@ def _storm():
     )
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 def test_default_solve_is_within_one_percent_of_the_independent_reference(tmp_path):
     problem = sr.create_problem(
         [0.0, 0.0],

@@ -19,6 +19,7 @@ from builders import GOLDEN_SCENARIOS, golden_record
 GOLDEN = json.loads((pathlib.Path(__file__).parent / "data" / "golden_routes.json").read_text(encoding="utf-8"))
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 @pytest.mark.parametrize("name", sorted(GOLDEN_SCENARIOS))
 def test_same_seed_gives_the_golden_route(name):
     expected = GOLDEN[name]

@@ -35,6 +35,7 @@ def test_clearance_grows_obstacles():
     assert segment_crossings(problem, np.array([[0.0, -2.0], [100.0, -2.0]])) == []
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 def test_shortest_path_among_islands_at_alpha_one():
     islands = [box(30, -8, 40, 5), box(60, -3, 68, 10)]
     problem = create_problem(
@@ -51,6 +52,7 @@ def test_shortest_path_among_islands_at_alpha_one():
     assert all(not line.crosses(i) and not line.within(i) for i in islands)
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 def test_comfort_makes_the_longer_sheltered_side_the_optimum():
     island = box(42, -18, 58, 6)  # the south side is the longer way round
     x = np.arange(-10.0, 111.0, 2.0)
@@ -99,6 +101,7 @@ def test_demo_route_crosses_no_land_of_the_shipped_coastline(tmp_path):
     assert {s["point"] for s in result["snapped"]} == {"start", "end"}
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 def test_fig2_small_obstacle_traps_one_route_and_the_families_find_the_shorter_side():
     obstacle = box(45, -3, 52, 6)  # its south side is the shorter way round
     problem = create_problem(

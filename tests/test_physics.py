@@ -280,6 +280,7 @@ def test_a_following_current_saves_exactly_the_difference_of_the_times(c, tmp_pa
     assert against == pytest.approx(L / (u - c), rel=1e-12)
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 def test_a_cross_current_faster_than_the_ship_is_infeasible_with_a_reason(tmp_path, capsys):
     scenario = inline_scenario(
         tmp_path,
@@ -404,6 +405,7 @@ def both_features_scenario(folder: pathlib.Path, members: int = 0) -> pathlib.Pa
     )
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 def test_solve_and_every_export_run_with_currents_and_speed_loss(tmp_path, capsys):
     scenario = both_features_scenario(tmp_path)
     paths = {kind: tmp_path / f"r.{kind}" for kind in ("json", "geojson", "gpx", "csv")}

@@ -76,6 +76,7 @@ steps_per_round = 5
     assert not (tmp_path / "r.json").exists()
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 def test_a_pair_around_the_lagoon_is_solved():
     problem = _lagoon_problem([5.0, 50.0], [95.0, 50.0])
     result = sr.solve(problem, seed=0)

@@ -115,6 +115,7 @@ def _quick_beam_problem():
     )
 
 
+@pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 def test_study_larger_than_its_memory_limit_runs_in_chunks_with_the_same_results():
     from shiproute_jax.solver import working_capacity
     from shiproute_jax.studies import chunk_size, run_study, study_memory_bytes
