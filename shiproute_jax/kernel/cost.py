@@ -136,11 +136,16 @@ def response_vector(values, params: CostParams, has_wind: bool):
     return z
 
 
+def _sample_flat(field: Field, layout: FieldLayout, params: CostParams, points, hours):
+    """Channels, their time rates (per hour) and inside flags at (point, time) pairs, flattened to ``(N, ...)``."""
+    sampler = jax.vmap(lambda p, t: sample(field, layout, p, t))
+    return sampler(points.reshape(-1, 2), (hours + params.departure_offset).reshape(-1))
+
+
 def sample_response(field: Field, model: CostModel, params: CostParams, points, hours):
     """Response vectors, their time rates and inside flags at (point, time) pairs of any leading shape."""
     shape = points.shape[:-1]
-    sampler = jax.vmap(lambda p, t: sample(field, model.layout, p, t))
-    values, rates, inside = sampler(points.reshape(-1, 2), (hours + params.departure_offset).reshape(-1))
+    values, rates, inside = _sample_flat(field, model.layout, params, points, hours)
     has_wind = model.layout.has_wind
     z = response_vector(values, params, has_wind)
     rate = response_vector(rates, params, has_wind)
@@ -236,14 +241,6 @@ def price_pieces(
     )
 
 
-def sample_sea(field: Field, layout: FieldLayout, params: CostParams, points, hours):
-    """Sea channels ``(..., C)`` (``(..., M, C)`` for an ensemble) and inside flags at (point, time) pairs."""
-    shape = points.shape[:-1]
-    sampler = jax.vmap(lambda p, t: sample(field, layout, p, t))
-    values, _, inside = sampler(points.reshape(-1, 2), (hours + params.departure_offset).reshape(-1))
-    return values.reshape(shape + values.shape[1:]), inside.reshape(shape)
-
-
 def water_speed(channels, heading, params: CostParams, model: CostModel, differentiated: bool = True):
     """``u_k = max(u + F, 0.1 u)``: the speed through the water (kn) with the model's speed loss ``F``."""
     speed = jnp.broadcast_to(params.speed, channels.shape[:-1] if model.layout.members == 1 else channels.shape[:-2])
@@ -294,8 +291,7 @@ def _response_by_components(channels, params: CostParams, has_wind: bool):
 def _sample_with_rates(field: Field, layout: FieldLayout, params: CostParams, points, hours):
     """Channels, their time rates (per hour) and inside flags at (point, time) pairs of any leading shape."""
     shape = points.shape[:-1]
-    sampler = jax.vmap(lambda p, t: sample(field, layout, p, t))
-    values, rates, inside = sampler(points.reshape(-1, 2), (hours + params.departure_offset).reshape(-1))
+    values, rates, inside = _sample_flat(field, layout, params, points, hours)
     tail = values.shape[1:]
     return values.reshape(shape + tail), rates.reshape(shape + tail), inside.reshape(shape)
 
@@ -346,8 +342,9 @@ def _price_pieces_in_turn(
     """
     piece_length = legs.length / model.samples_per_leg
     leg_axes = len(start_hours.shape)
-    tangents = jnp.moveaxis(legs.piece_tangents, leg_axes, 0)  # (Q, L..., 2)
-    hours, starts, sea, flow = _sail_pieces(legs, start_hours, piece_length, params, field, model)
+    points = jnp.moveaxis(legs.piece_points, leg_axes, 0)  # (Q, L..., 2)
+    tangents = jnp.moveaxis(legs.piece_tangents, leg_axes, 0)
+    hours, starts, sea, flow = _sail_pieces(points, tangents, start_hours, piece_length, params, field, model)
     (channels, channel_rates, inside), (current, current_rates, inside_current) = sea, flow
     if model.layout.current is not None:
         inside = inside & inside_current
@@ -381,16 +378,14 @@ def _price_pieces_in_turn(
     )
 
 
-def _sail_pieces(legs: LegGeometry, start_hours, piece_length, params: CostParams, field: Field, model: CostModel):
-    """The clock over a leg's pieces: ``(hours, starts)`` and the sea and current samples, each ``(Q, L...)`` first.
+def _sail_pieces(points, tangents, start_hours, piece_length, params: CostParams, field: Field, model: CostModel):
+    """The clock over the pieces ``points``, ``tangents`` (``(Q, L..., 2)``, pieces first) of legs.
 
-    The samples come with their time rates and inside flags (the current's are
+    Returns ``(hours, starts)`` and the sea and current samples, each ``(Q,
+    L...)`` first, with their time rates and inside flags (the current's are
     None without currents).
     """
     Q, current_layout = model.samples_per_leg, model.layout.current
-    leg_axes = len(start_hours.shape)
-    points = jnp.moveaxis(legs.piece_points, leg_axes, 0)
-    tangents = jnp.moveaxis(legs.piece_tangents, leg_axes, 0)
 
     def piece(time, item):
         point, tangent = item
