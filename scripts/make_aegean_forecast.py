@@ -2,7 +2,7 @@
 
     python scripts/make_aegean_forecast.py   # [--out PATH] [--seed N]
 
-Grid 0.1 deg over lon 22.0..28.5 E, lat 34.8..41.2 N, 0..72 h every 3 h from
+Grid 0.1 deg over lon 22.0..28.5 E, lat 34.8..41.2 N, 0..120 h every 3 h from
 scripts.synthetic_forecast.DEFAULT_DEPARTURE; land from the shipped
 GSHHS-h subset (shiproute_jax/data/aegean_coast.geojson). Needs no optional
 package and no network.

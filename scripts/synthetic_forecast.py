@@ -54,7 +54,7 @@ PM_LIMIT = 0.243
 #: The shipped forecast's grid and steps (see scripts/make_aegean_forecast.py).
 AEGEAN_LON = np.round(np.arange(22.0, 28.5 + 1e-9, 0.1), 1)
 AEGEAN_LAT = np.round(np.arange(34.8, 41.2 + 1e-9, 0.1), 1)
-AEGEAN_HOURS = np.arange(0.0, 72.0 + 1e-9, 3.0)
+AEGEAN_HOURS = np.arange(0.0, 120.0 + 1e-9, 3.0)
 
 _BUILTIN_FILE = "aegean_forecast.nc"
 
@@ -466,7 +466,7 @@ def write_forecast(ds: xr.Dataset, path: str | os.PathLike) -> None:
 def load_builtin_forecast() -> xr.Dataset:
     """The shipped synthetic Aegean forecast (``data/aegean_forecast.nc``),
     loaded into memory: grid 0.1 deg over lon 22.0..28.5, lat 34.8..41.2
-    (ascending), 0..72 h every 3 h from :data:`DEFAULT_DEPARTURE`."""
+    (ascending), 0..120 h every 3 h from :data:`DEFAULT_DEPARTURE`."""
     resource = importlib.resources.files("shiproute_jax") / "data" / _BUILTIN_FILE
     with importlib.resources.as_file(resource) as path:
         if not os.path.isfile(path):

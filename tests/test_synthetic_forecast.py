@@ -168,7 +168,7 @@ def test_aegean_forecast_small_grid_and_write_round_trip(tmp_path):
 def test_shipped_forecast_layout(shipped):
     ds = shipped
     assert set(ds.data_vars) >= {"VHM0", "VMDR", "u10", "v10"}
-    assert ds.sizes == {"time": 25, "latitude": 65, "longitude": 66}
+    assert ds.sizes == {"time": 41, "latitude": 65, "longitude": 66}  # 0 to 120 h: voyages departing up to 2 days later
     np.testing.assert_allclose(ds["longitude"], sf.AEGEAN_LON)
     np.testing.assert_allclose(ds["latitude"], sf.AEGEAN_LAT)
     t = ds["time"].values
