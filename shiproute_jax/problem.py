@@ -520,28 +520,51 @@ def check_memory(problem: Problem, available: int | None = None) -> None:
     )
 
 
-def waypoints_of(problem: Problem, polyline) -> tuple[int, float]:
-    """Waypoints ``polyline`` needs once split at the problem's spacing, and its length in nm.
+def waypoints_of(problem: Problem, polyline, spacing: float | None = None) -> tuple[int, float]:
+    """Waypoints ``polyline`` needs once split at ``spacing`` (default: the problem's), and its length in nm.
 
     The split is the one ``kernel.route.densify`` makes.
     """
     line = np.asarray(polyline, dtype=np.float64)
     legs = np.asarray(problem.geometry_object.distance_np(line[:-1], line[1:]), dtype=np.float64)
-    pieces = np.maximum(1.0, np.ceil(legs / problem.spacing - 1e-9))
+    pieces = np.maximum(1.0, np.ceil(legs / (spacing or problem.spacing) - 1e-9))
     return int(min(np.sum(pieces), 2.0**62)) + 1, float(np.sum(legs))
 
 
+# An initial route too long for the capacity at the spacing is split more
+# coarsely, up to this many spacings per leg: still below the kernel's split
+# limit of 2 L_d, so the annealer takes it as it is. (Seen: at alpha 0.3 on
+# the demo, every lattice corridor runs 900 nm through the islands and needs
+# 129 waypoints at 10 nm, one more than the capacity of 128; dropping them left
+# only the bypass families, 9 % dearer than the corridor's optimum.)
+COARSEST_SEED_SPACING = 1.875
+SEED_SPACING_STEPS = 8
+
+
+def seed_spacing(problem: Problem, polyline) -> float | None:
+    """The waypoint spacing an initial route is split at: the problem's, coarser if it must, None if it cannot fit.
+
+    The first of ``spacing * (1 + k / 8)``, k = 0 .. 7, at which the route fits
+    ``waypoints.capacity``.
+    """
+    for k in range(SEED_SPACING_STEPS):
+        spacing = problem.spacing * (1.0 + k * (COARSEST_SEED_SPACING - 1.0) / (SEED_SPACING_STEPS - 1))
+        if waypoints_of(problem, polyline, spacing)[0] <= problem.capacity:
+            return spacing
+    return None
+
+
 def routes_within_capacity(problem: Problem, polylines) -> list[int]:
-    """Indices of the initial ``polylines`` that fit ``waypoints.capacity`` at the spacing, checked before any array is made.
+    """Indices of the initial ``polylines`` that fit ``waypoints.capacity`` (:func:`seed_spacing`), before any array is made.
 
     When none fits (a detour round an obstacle far longer than the straight
     line, such as a wall across the whole sea), the error says how long the
     shortest one is, how many waypoints it needs, and what to change.
     """
-    counted = [waypoints_of(problem, line) for line in polylines]
-    fitting = [i for i, (needed, _) in enumerate(counted) if needed <= problem.capacity]
-    if fitting or not counted:
+    fitting = [i for i, line in enumerate(polylines) if seed_spacing(problem, line) is not None]
+    if fitting or not polylines:
         return fitting
+    counted = [waypoints_of(problem, line) for line in polylines]
     needed, length = min(counted)
     ratio = length / max(problem.straight_length_nm, 1e-300)
     raise InfeasibleProblemError(

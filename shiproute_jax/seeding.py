@@ -43,8 +43,14 @@ class Seed:
         self.name, self.polyline, self.origin = name, np.asarray(polyline, dtype=np.float64), origin
 
 
-def initial_routes(problem, timings: dict | None = None) -> list[Seed]:
-    """The initial routes of ``problem`` (each at least two points, start and end exact)."""
+def initial_routes(problem, timings: dict | None = None, alphas=None) -> list[Seed]:
+    """The initial routes of ``problem`` (each at least two points, start and end exact).
+
+    ``alphas`` (a study's alpha axis): the corridors are searched in turn at
+    its lowest and highest alpha instead of the problem's, so that both ends
+    of the trade-off get their own corridors (at alpha 0.3 and 0.9 on the demo
+    they go different ways through the islands).
+    """
     if problem.families:
         return [Seed(name, line, "given") for name, line in problem.families]
     if not problem.obstacles:
@@ -52,7 +58,8 @@ def initial_routes(problem, timings: dict | None = None) -> list[Seed]:
         return [direct] + bow_seeds(problem, direct)
     timings = {} if timings is None else timings
     t0 = time.perf_counter()
-    seeds = corridor_seeds(problem, problem.optimiser.corridors)
+    span = None if alphas is None or min(alphas) == max(alphas) else [min(alphas), max(alphas)]
+    seeds = corridor_seeds(problem, problem.optimiser.corridors, span)
     timings["corridors"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     seeds += family_seeds(problem, problem.optimiser.bypass_families)
@@ -72,8 +79,12 @@ def _within_capacity(problem, seeds: list[Seed]) -> list[Seed]:
     return [seeds[i] for i in routes_within_capacity(problem, [seed.polyline for seed in seeds])]
 
 
-def corridor_seeds(problem, count: int) -> list[Seed]:
-    """Up to ``count`` diverse corridors of the lattice search, cheapest first."""
+def corridor_seeds(problem, count: int, alphas=None) -> list[Seed]:
+    """Up to ``count`` diverse corridors of the lattice search, cheapest first.
+
+    ``alphas``: the cost weights to search at, in turn (default: the
+    problem's); each corridor's name then says which.
+    """
     if count <= 0:
         return []
     max_leg = 2.0 * problem.spacing
@@ -84,29 +95,19 @@ def corridor_seeds(problem, count: int) -> list[Seed]:
     target = connect(lattice, problem.end, problem, max_leg)
     if source < 0 or target < 0 or source == target:
         return []
-    # Edges are priced with fewer pieces than the route (they are short, and a
-    # corridor is refined exactly later): half the search's cost.
-    model = dataclasses.replace(
-        problem.cost_model(), samples_per_leg=min(problem.samples_per_leg, SEARCH_SAMPLES_PER_EDGE)
-    )
-    params = jax.tree_util.tree_map(jnp.asarray, problem.cost_params())
-    field = problem.kernel_arrays(jnp.float32)
-    points = jnp.asarray(lattice.points, jnp.float32)
-    neighbours = jnp.asarray(lattice.neighbours)
-    edges = edge_geometry(points, neighbours, model)
+    search = _lattice_searcher(problem, lattice, source, target)
     penalty = np.zeros(lattice.points.shape[0], np.float32)
-    # Every edge is at least a lattice step long and (beam comfort) costs at least its hours.
-    lengths = np.asarray(edges.length)[lattice.neighbours >= 0]
-    shortest = float(lengths.min()) if lengths.size else 0.0
-    min_edge = problem.alpha * shortest / problem.speed if problem.comfort_model == "beam" else 0.0
     width = max(3.0 * lattice.cell_nm, 0.03 * problem.straight_length_nm)
+    bases = [problem.alpha] if alphas is None else [float(a) for a in alphas]
+    ladders = [search_alphas(a) for a in bases]
     seeds, paths = [], []
-    for _ in range(count):
-        labels = lattice_search(
-            edges, neighbours, source, target, jnp.asarray(penalty), np.float32(0.999 * min_edge), params, field, model
-        )
-        parent = np.asarray(labels.parent)
-        if not np.isfinite(float(labels.cost[target])):
+    for attempt in range(count):
+        weights, parent = ladders[attempt % len(bases)], None
+        while weights and parent is None:
+            parent = search(weights[0], penalty)
+            if parent is None:
+                del weights[0]  # the end is unreachable in the forecast's time: weigh time more
+        if parent is None:
             break
         nodes = path_to(parent, target)
         near = _near_nodes(lattice.points, lattice.points[nodes], width, problem)
@@ -119,8 +120,58 @@ def corridor_seeds(problem, count: int) -> list[Seed]:
         polyline = merge_short_legs(
             polyline, problem.spacing, problem.geometry_object, obstacle_index(problem.obstacles)
         )
-        seeds.append(Seed(f"corridor {len(seeds) + 1}", polyline, "corridor"))
+        label = "" if alphas is None else f" (alpha {bases[attempt % len(bases)]:g})"
+        seeds.append(Seed(f"corridor {len(seeds) + 1}{label}", polyline, "corridor"))
     return seeds
+
+
+def _lattice_searcher(problem, lattice, source: int, target: int):
+    """``search(alpha, penalty)``: the parents of a lattice search at cost weight ``alpha``, None if the end is unreachable."""
+    # Edges are priced with fewer pieces than the route (they are short, and a
+    # corridor is refined exactly later): half the search's cost.
+    model = dataclasses.replace(
+        problem.cost_model(), samples_per_leg=min(problem.samples_per_leg, SEARCH_SAMPLES_PER_EDGE)
+    )
+    params = jax.tree_util.tree_map(jnp.asarray, problem.cost_params())
+    field = problem.kernel_arrays(jnp.float32)
+    neighbours = jnp.asarray(lattice.neighbours)
+    edges = edge_geometry(jnp.asarray(lattice.points, jnp.float32), neighbours, model)
+    # Every edge is at least a lattice step long and (beam comfort) costs at least its hours.
+    lengths = np.asarray(edges.length)[lattice.neighbours >= 0]
+    shortest = float(lengths.min()) if lengths.size else 0.0
+
+    def search(alpha: float, penalty):
+        min_edge = alpha * shortest / problem.speed if problem.comfort_model == "beam" else 0.0
+        weighted = params._replace(alpha=jnp.asarray(alpha, params.alpha.dtype))
+        labels = lattice_search(
+            edges, neighbours, source, target, jnp.asarray(penalty), np.float32(0.999 * min_edge), weighted, field, model
+        )  # fmt: skip
+        return np.asarray(labels.parent) if np.isfinite(float(labels.cost[target])) else None
+
+    return search
+
+
+SEARCH_ALPHA_STEPS = 2  # weights halfway to time alone before time alone
+
+
+def search_alphas(alpha: float) -> list[float]:
+    """The cost weights the lattice search tries in turn: the problem's, twice halfway to 1, then 1 (time alone).
+
+    The search keeps one label (the cheapest) per node, as time-dependent
+    label-setting searches do. Where comfort weighs much more than time, the
+    cheapest way to a node can be a slow detour from which every way on leaves
+    the forecast's time range, so the end is never reached (seen on the demo
+    with its 72 h forecast at alpha 0.2: no corridor). Weighing time more keeps
+    the labels early; at alpha 1 the cheapest label is the earliest arrival,
+    which one label per node finds exactly where leaving later never arrives
+    earlier, so a corridor is found whenever any way fits the forecast. The
+    annealer then optimises the corridors at the problem's own alpha.
+    """
+    alphas = [float(alpha)]
+    for _ in range(SEARCH_ALPHA_STEPS):
+        if alphas[-1] < 1.0:
+            alphas.append(0.5 * (1.0 + alphas[-1]))
+    return alphas + ([1.0] if alphas[-1] < 1.0 else [])
 
 
 BOW_DEPTHS = (0.25, 0.5, 0.75)  # peak sideways offset, in straight-line lengths
@@ -149,10 +200,10 @@ def bow_seeds(problem, direct: Seed) -> list[Seed]:
         for depth in BOW_DEPTHS
         for side in (1.0, -1.0)
     ]
-    from .problem import waypoints_of
+    from .problem import seed_spacing
 
     bows = [bow for bow in bows if _inside_field(problem, bow.polyline)]
-    bows = [bow for bow in bows if waypoints_of(problem, bow.polyline)[0] <= problem.capacity]
+    bows = [bow for bow in bows if seed_spacing(problem, bow.polyline) is not None]
     if not bows:
         return []
     line = densified(problem, [direct] + bows)
@@ -214,8 +265,21 @@ def family_seeds(problem, count: int) -> list[Seed]:
 
 
 def densified(problem, seeds: list[Seed]) -> list[np.ndarray]:
-    """Each seed's polyline with legs at most the waypoint spacing (the kernel's initial routes)."""
-    return [densify(seed.polyline, problem.spacing, problem.geometry_object) for seed in seeds]
+    """Each seed's polyline with legs at most the waypoint spacing (the kernel's initial routes).
+
+    A seed too long for ``waypoints.capacity`` at the spacing is split more
+    coarsely (``problem.seed_spacing``); seeds that fit at no spacing were
+    dropped before (``_within_capacity``).
+    """
+    return [densify_polyline(problem, seed.polyline) for seed in seeds]
+
+
+def densify_polyline(problem, polyline) -> np.ndarray:
+    """One initial polyline split at its :func:`~shiproute_jax.problem.seed_spacing` (the problem's if it cannot fit)."""
+    from .problem import seed_spacing
+
+    spacing = seed_spacing(problem, polyline) or problem.spacing
+    return densify(polyline, spacing, problem.geometry_object)
 
 
 def _inside_field(problem, polyline) -> bool:

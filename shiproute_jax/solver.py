@@ -302,11 +302,11 @@ def check_endpoints(problem: Problem) -> None:
         )
 
 
-def default_families(problem: Problem) -> list[tuple[str, np.ndarray]]:
-    """Named initial polylines (see ``seeding.initial_routes``)."""
+def default_families(problem: Problem, alphas=None) -> list[tuple[str, np.ndarray]]:
+    """Named initial polylines (see ``seeding.initial_routes``; ``alphas``: a study's alpha axis)."""
     from .seeding import initial_routes
 
-    return [(seed.name, seed.polyline) for seed in initial_routes(problem)]
+    return [(seed.name, seed.polyline) for seed in initial_routes(problem, alphas=alphas)]
 
 
 def working_capacity(problem: Problem, counts) -> int:

@@ -21,8 +21,8 @@ from dataclasses import field as dataclass_field
 import numpy as np
 
 from .errors import InfeasibleProblemError, ShiprouteError
-from .kernel.route import densify
 from .problem import Problem
+from .seeding import densify_polyline
 from .solver import best_exact, check_endpoints, default_families, evaluate_exact, preference, run_batch
 
 
@@ -214,12 +214,12 @@ class _Setup:
 def _study(problem: Problem, axes: StudyAxes, seed, progress, memory_limit, budgets=True) -> Study:
     wall = time.perf_counter()
     check_endpoints(problem)
-    families = default_families(problem)
+    families = default_families(problem, axes.alphas)
     setup = _Setup(
         problem,
         axes,
         families,
-        [densify(poly, problem.spacing, problem.geometry_object) for _, poly in families],
+        [densify_polyline(problem, poly) for _, poly in families],
         None if axes.members is None else [np.eye(problem.members)[m] for m in axes.members],
         problem.optimiser.seed if seed is None else int(seed),
         budgets,
