@@ -23,7 +23,15 @@ import numpy as np
 from .errors import InfeasibleProblemError, ShiprouteError
 from .problem import Problem
 from .seeding import densify_polyline
-from .solver import best_exact, check_endpoints, default_families, evaluate_exact, preference, run_batch
+from .solver import (
+    best_exact,
+    check_endpoints,
+    default_families,
+    evaluate_exact,
+    preference,
+    run_batch,
+    tighten_best,
+)
 
 
 @dataclass
@@ -158,6 +166,7 @@ def run_study(
     progress=False,
     memory_limit: int | None = None,
     budgets: bool = True,
+    finish: bool = True,
 ) -> Study:
     """Solve every (alpha, departure, member) of the given axes in one compiled batch.
 
@@ -169,7 +178,10 @@ def run_study(
     one compiled shape (:func:`chunk_size`), with a progress bar over them;
     one whose single combination exceeds it is refused. ``budgets=False``
     runs every problem its whole budget (to measure what the per-problem
-    budgets save).
+    budgets save). With obstacles, each problem's best
+    ``STUDY_FINISH_CANDIDATES`` routes are polished against the exact coast,
+    as ``solve`` finishes its seeds (5-6 s per problem on the demo, serial);
+    ``finish=False`` skips it.
     """
     axes = StudyAxes(
         alphas=None if alphas is None else check_axis("alpha", [float(a) for a in alphas]),
@@ -182,7 +194,7 @@ def run_study(
         check_departures(problem, axes.departure_hours)
     if axes.members is not None:
         problem = _single_members(problem, axes.members)
-    return _study(problem, axes, seed, progress, memory_limit, budgets)
+    return _study(problem, axes, seed, progress, memory_limit, budgets, finish)
 
 
 def _single_members(problem: Problem, members: list) -> Problem:
@@ -209,9 +221,10 @@ class _Setup:
     weightings: list | None
     seed: int
     budgets: bool = True
+    finish: bool = True
 
 
-def _study(problem: Problem, axes: StudyAxes, seed, progress, memory_limit, budgets=True) -> Study:
+def _study(problem: Problem, axes: StudyAxes, seed, progress, memory_limit, budgets=True, finish=True) -> Study:
     wall = time.perf_counter()
     check_endpoints(problem)
     families = default_families(problem, axes.alphas)
@@ -223,6 +236,7 @@ def _study(problem: Problem, axes: StudyAxes, seed, progress, memory_limit, budg
         None if axes.members is None else [np.eye(problem.members)[m] for m in axes.members],
         problem.optimiser.seed if seed is None else int(seed),
         budgets,
+        finish,
     )
     base = problem.departure_offset_hours
     departures = [base + h for h in axes.departure_hours] if axes.departure_hours is not None else [base]
@@ -272,6 +286,7 @@ def _run_chunk(setup: _Setup, combos: list, start: int, size: int, progress: boo
     return [_entry(setup, outcome, j, size, combo) for j, combo in enumerate(real)], outcome
 
 
+STUDY_FINISH_CANDIDATES = 2  # per problem, its best routes polished against the exact coast
 NEIGHBOUR_PASSES = 4  # passes of borrowing; a good route travels one step along an axis per pass
 
 
@@ -349,14 +364,17 @@ def _entry(setup: _Setup, outcome, index: int, n_combos: int, combo) -> StudyEnt
     problem, axes, families = setup.problem, setup.axes, setup.families
     weights = None if setup.weightings is None else setup.weightings[w]
     options = dict(alpha=alpha, departure_offset=departure, member_weights=weights)
-    best = None
-    for r, (name, _) in enumerate(families):
-        p = r * n_combos + index
-        annealed = best_exact(problem, outcome.candidates[p], **options)
-        cost = min((annealed, evaluate_exact(problem, setup.initial[r], **options)), key=preference)
-        if best is None or preference(cost) < preference(best[1]):
-            best = (p, cost, name)
-    p, cost, name = best
+    pool = []
+    for r in range(len(families)):
+        annealed = best_exact(problem, outcome.candidates[r * n_combos + index], **options)
+        pool.append(min((annealed, evaluate_exact(problem, setup.initial[r], **options)), key=preference))
+    if setup.finish and problem.obstacles:
+        # As solve finishes its seeds: the best few polished against the exact
+        # coast (the kernel's land test is conservative near a coast; in open
+        # water the kernel's own polish has done this).
+        pool = tighten_best(problem, pool, count=STUDY_FINISH_CANDIDATES, **options)
+    r = min(range(len(pool)), key=lambda i: preference(pool[i]))
+    p, cost, name = r * n_combos + index, pool[r], families[r][0]
     return StudyEntry(
         alpha,
         departure,

@@ -180,3 +180,27 @@ def test_a_stuck_entry_borrows_its_neighbours_route_and_says_so():
     # The neighbours' optimum at alpha 0.75 is within a fraction of a percent of its own closed form.
     assert repaired.cost["S"] == pytest.approx(closed_form_beam(100.0, 0.75, 10.0, 1.2)[1], rel=5e-3)
     assert repaired.to_json()["borrowed_from"] == repaired.borrowed_from
+
+
+@pytest.mark.slow  # about 30 s on 2 cores: CI runs it
+def test_a_study_with_land_polishes_each_problems_best_against_the_exact_coast():
+    from shapely.geometry import box
+
+    from shiproute_jax.geography.obstacles import route_clear_exact
+    from shiproute_jax.solver import evaluate_exact
+    from shiproute_jax.studies import run_study
+
+    quick = OptimiserConfig(rounds=4, replicas=1, temperatures=4, steps_per_round=10, refine_rounds=1, corridors=2)
+    problem = create_problem(
+        [0, 0], [100, 0], wave=(0.0, 2.0), speed=10, spacing=5.0, obstacles=[box(42, -18, 58, 6)], optimiser=quick
+    )
+    alphas = [0.4, 0.8]
+    raw = run_study(problem, alphas=alphas, seed=0, finish=False)
+    finished = run_study(problem, alphas=alphas, seed=0)
+    gains = []
+    for a, b in zip(raw.entries, finished.entries):
+        assert b.feasible and route_clear_exact(problem, b.route)
+        assert b.cost["S"] <= a.cost["S"] * (1 + 1e-12)
+        assert b.cost["S"] == pytest.approx(evaluate_exact(problem, b.route, alpha=b.alpha).S, rel=1e-12)
+        gains.append(1 - b.cost["S"] / a.cost["S"])
+    assert max(gains) > 1e-5  # the kernel's conservative land test left room along the coast
