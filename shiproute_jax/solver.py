@@ -44,6 +44,7 @@ from .kernel.tempering import (
     stalled,
     tempering_round,
 )
+from .lanes import Lanes
 from .problem import Problem, warn_if_ill_posed
 from .process_limits import release_compiled_code_if_needed
 
@@ -93,6 +94,7 @@ class Diagnostics:
     converged: bool | None = None  # judged by ``assess_convergence`` after a solve (None: not judged)
     convergence_notes: list = dataclass_field(default_factory=list)
     loops: dict | None = None  # what ``straightening.remove_loops`` found and did (None: not run)
+    lanes: list = dataclass_field(default_factory=list)  # problems each main-phase round ran (compaction)
 
     def summary(self) -> dict:
         return {
@@ -486,6 +488,7 @@ class PhaseLog:
     seconds: float = 0.0
     problem_proposals: np.ndarray | None = None  # (P,) waypoint proposals made by each problem's chains
     converged_round: np.ndarray | None = None  # (P,) the round after which each problem froze (-1: never)
+    lanes: list = dataclass_field(default_factory=list)  # problems each round ran (fewer once compacted)
 
     def count(self, stats, P: int) -> None:
         """Add a round's proposals and evaluations, in total and per problem."""
@@ -552,8 +555,9 @@ class PhasePlan:
     own once it has converged (``kernel.tempering.converged`` over
     ``min(patience, BUDGET_PATIENCE)`` rounds): its chains and ladder freeze,
     its proposals stop counting, and the phase ends when every problem has.
-    Frozen chains still occupy their vmapped lanes, so the wall time falls
-    only once the whole batch has converged.
+    Frozen chains would still occupy their vmapped lanes; ``compaction``
+    ("auto", "always", "never") drops them once half the lanes are frozen
+    (:mod:`shiproute_jax.lanes`), so the rounds get cheaper as problems converge.
     """
 
     rounds: int
@@ -562,6 +566,7 @@ class PhasePlan:
     readapt_every: int = 0
     patience: int = 0
     budgets: bool = False
+    compaction: str = "auto"  # with budgets: drop frozen problems' lanes (see shiproute_jax.lanes)
 
 
 def run_phase(
@@ -578,10 +583,17 @@ def run_phase(
     log.observe(state, P)
     log.converged_round = np.full(P, -1, np.int32)
     active = np.ones(P, bool) if plan.budgets else None
+    lanes = Lanes(P, runtime.replicas, plan.compaction, runtime.placement.count)
     for round_index in range(plan.rounds):
-        schedule = _schedule(runtime, ladder, opt, plan.max_leg_nm, plan.min_leg_nm, active)
-        state, stats = _timed_round(state, schedule, context, opt.kernel(), runtime, log, round_index == 0)
+        schedule = _schedule(
+            runtime, lanes.ladder(ladder), opt, plan.max_leg_nm, plan.min_leg_nm, lanes.problems_of(active)
+        )
+        live, stats, seconds = _timed_round(
+            lanes.gather(state), schedule, lanes.context(context), opt.kernel(), runtime, log, round_index == 0
+        )
+        state, stats = lanes.scatter(state, live), lanes.full_stats(stats)
         log.count(stats, P)
+        log.lanes.append(lanes.size)
         adapted = adapt(ladder, stats, settings)
         ladder = adapted if active is None else freeze_ladder(adapted, ladder, runtime.groups(active))
         _record_round(log, stats, ladder, runtime.replicas)
@@ -591,6 +603,8 @@ def run_phase(
         progress.update(log.best_S[-1])
         if active is not None:
             active = _still_active(log, state, active, plan, round_index + 1)
+            compile_seconds = max(log.first_round_seconds - seconds, 0.0)
+            lanes = lanes.narrowed(active, plan.rounds - round_index - 1, seconds, compile_seconds)
         if stalled(log.best_energy, plan.patience, plan.rounds // 3) or (active is not None and not active.any()):
             break
     return state, ladder
@@ -606,7 +620,7 @@ def _timed_round(state, schedule, context, kernel, runtime: Runtime, log: PhaseL
         log.first_round_seconds = elapsed
     else:
         log.seconds += elapsed
-    return state, stats
+    return state, stats, elapsed
 
 
 def _readapt(state, context: Context, runtime: Runtime):
@@ -712,6 +726,7 @@ def run_batch(
     member_weights=None,
     budgets=False,
     combos=None,
+    compaction="auto",
 ) -> BatchOutcome:
     """Anneal every (initial route, alpha, departure, member weighting) combination in one compiled batch.
 
@@ -721,15 +736,18 @@ def run_batch(
     ``(alpha, departure, weighting index)`` triples instead of their full
     product. ``config`` overrides the problem's optimiser settings. With
     ``budgets`` each problem stops drawing work once it has converged
-    (:class:`PhasePlan`); without, the batch runs as one. See :class:`Batch`
-    for the order of the problems.
+    (:class:`PhasePlan`), and ``compaction`` says whether their lanes are
+    dropped; without budgets the batch runs as one. See :class:`Batch` for
+    the order of the problems.
     """
     release_compiled_code_if_needed()
     opt = config or problem.optimiser
     batch = build_batch(problem, initial, alphas, departures, member_weights, problem_ids, combos)
     runtime = runtime_for(problem, batch)
     main, refine = PhaseLog(), PhaseLog()
-    state, context, finals = _anneal(problem, batch, runtime, opt, seed, progress, budgets, (main, refine))
+    state, context, finals = _anneal(
+        problem, batch, runtime, opt, seed, progress, (budgets, compaction), (main, refine)
+    )
     points = np.concatenate([f[0] for f in finals])
     counts = np.concatenate([f[1] for f in finals])
     energies, polish_seconds, polish_evaluations = finals[0][2], 0.0, 0
@@ -752,8 +770,10 @@ def run_batch(
     )
 
 
-def _anneal(problem: Problem, batch: Batch, runtime: Runtime, opt, seed, progress, budgets, logs):
+def _anneal(problem: Problem, batch: Batch, runtime: Runtime, opt, seed, progress, stopping, logs):
     """The main phase, then the refinement; returns ``(state, context, finals)``.
+
+    ``stopping`` is ``(budgets, compaction)`` of :class:`PhasePlan`'s main phase.
 
     ``finals`` lists ``(points, counts, energies)`` of each problem's best
     route: after the refinement first, then the main phase's draft.
@@ -765,7 +785,7 @@ def _anneal(problem: Problem, batch: Batch, runtime: Runtime, opt, seed, progres
     refine_rounds = opt.refine_rounds if opt.adapt_waypoints else 0
     bar = Progress(opt.rounds + refine_rounds, progress)
     # Moves may stretch a leg to 3 L_d so the split rule (above 2 L_d) can fire.
-    plan = PhasePlan(opt.rounds, 3.0 * spacing, 0.0, 4 if opt.adapt_waypoints else 0, opt.patience, budgets)
+    plan = PhasePlan(opt.rounds, 3.0 * spacing, 0.0, 4 if opt.adapt_waypoints else 0, opt.patience, *stopping)
     state, ladder = run_phase(state, ladder, context, runtime, opt, plan, bar, main)
     draft = best_routes(state, P, spacing, runtime.model)
     if refine_rounds:
@@ -824,6 +844,7 @@ def _diagnostics(
         kernel_seconds=main.seconds + refine.first_round_seconds + refine.seconds + polish_seconds,
         refine_energy=np.array(refine.best_energy) if refine_rounds else None,
         best_S=np.array(main.best_S + refine.best_S[1:]),
+        lanes=list(main.lanes),
     )
 
 

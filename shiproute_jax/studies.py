@@ -167,6 +167,7 @@ def run_study(
     memory_limit: int | None = None,
     budgets: bool = True,
     finish: bool = True,
+    compaction: str = "auto",
 ) -> Study:
     """Solve every (alpha, departure, member) of the given axes in one compiled batch.
 
@@ -181,7 +182,9 @@ def run_study(
     budgets save). With obstacles, each problem's best
     ``STUDY_FINISH_CANDIDATES`` routes are polished against the exact coast,
     as ``solve`` finishes its seeds (5-6 s per problem on the demo, serial);
-    ``finish=False`` skips it.
+    ``finish=False`` skips it. ``compaction`` ("auto", "always", "never"):
+    whether converged problems' lanes are dropped from the batch
+    (:mod:`shiproute_jax.lanes`).
     """
     axes = StudyAxes(
         alphas=None if alphas is None else check_axis("alpha", [float(a) for a in alphas]),
@@ -194,7 +197,7 @@ def run_study(
         check_departures(problem, axes.departure_hours)
     if axes.members is not None:
         problem = _single_members(problem, axes.members)
-    return _study(problem, axes, seed, progress, memory_limit, budgets, finish)
+    return _study(problem, axes, seed, progress, memory_limit, (budgets, compaction), finish)
 
 
 def _single_members(problem: Problem, members: list) -> Problem:
@@ -221,10 +224,13 @@ class _Setup:
     weightings: list | None
     seed: int
     budgets: bool = True
+    compaction: str = "auto"
     finish: bool = True
 
 
-def _study(problem: Problem, axes: StudyAxes, seed, progress, memory_limit, budgets=True, finish=True) -> Study:
+def _study(
+    problem: Problem, axes: StudyAxes, seed, progress, memory_limit, stopping=(True, "auto"), finish=True
+) -> Study:
     wall = time.perf_counter()
     check_endpoints(problem)
     families = default_families(problem, axes.alphas)
@@ -235,7 +241,7 @@ def _study(problem: Problem, axes: StudyAxes, seed, progress, memory_limit, budg
         [densify_polyline(problem, poly) for _, poly in families],
         None if axes.members is None else [np.eye(problem.members)[m] for m in axes.members],
         problem.optimiser.seed if seed is None else int(seed),
-        budgets,
+        *stopping,
         finish,
     )
     base = problem.departure_offset_hours
@@ -280,6 +286,7 @@ def _run_chunk(setup: _Setup, combos: list, start: int, size: int, progress: boo
         progress=progress,
         member_weights=setup.weightings,
         budgets=setup.budgets,
+        compaction=setup.compaction,
         combos=chunk,
         problem_ids=ids,
     )
