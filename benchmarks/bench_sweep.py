@@ -25,8 +25,9 @@ sample problem's gap to that solve.
 
 budgets: a beam study of ``--budget-alphas`` alphas (and with
 ``--budget-aegean`` a 3 alphas x 2 departures Aegean study) with per-problem
-budgets off and on, in this process after a warm-up (compilation excluded):
-proposals, wall, quality.
+budgets off, on with frozen lanes, and on with compaction (frozen lanes leave
+the batch), in this process after a warm-up of the whole batch's shape:
+proposals, wall, the batch size of each round, quality.
 """
 
 from __future__ import annotations
@@ -223,21 +224,28 @@ def budgets_case(args):
         aegean = load_problem(demo_scenario_path())
         cases.append(("aegean", aegean, dict(alphas=[0.3, 0.6, 0.9], departure_hours=[0.0, 12.0])))
     rows = []
+    modes = {"off": dict(budgets=False), "frozen": dict(compaction="never"), "compacted": dict(compaction="auto")}
     for name, problem, axes in cases:
-        run_study(problem, **axes, seed=0)  # compile both
-        run_study(problem, **axes, seed=0, budgets=False)
-        results = {flag: run_study(problem, **axes, seed=0, budgets=flag) for flag in (False, True)}
-        work = {flag: sum(e.proposals for e in s.entries) for flag, s in results.items()}
+        run_study(problem, **axes, seed=0, **modes["frozen"])  # compile the whole batch's shape for every mode
+        run_study(problem, **axes, seed=0, **modes["off"])
+        # Compaction's smaller shapes compile inside its measured run: its wall pays for them.
+        results = {mode: run_study(problem, **axes, seed=0, **options) for mode, options in modes.items()}
+        work = {mode: sum(e.proposals for e in s.entries) for mode, s in results.items()}
         if name == "beam":
-            quality = {f: max(e.cost["S"] / closed(e.alpha) - 1 for e in s.entries) for f, s in results.items()}
-            shown = {f: f"worst S/S* - 1 {q:.1e}" for f, q in quality.items()}
+            quality = {m: max(e.cost["S"] / closed(e.alpha) - 1 for e in s.entries) for m, s in results.items()}
+            shown = {m: f"worst S/S* - 1 {q:.1e}" for m, q in quality.items()}
         else:
-            ratio = [b.cost["S"] / a.cost["S"] - 1 for a, b in zip(results[False].entries, results[True].entries)]
-            shown = {False: "reference", True: f"S change median {np.median(ratio):+.2%}, worst {max(ratio):+.2%}"}
+            shown = {"off": "reference"}
+            for mode in ("frozen", "compacted"):
+                ratio = [b.cost["S"] / a.cost["S"] - 1 for a, b in zip(results["off"].entries, results[mode].entries)]
+                shown[mode] = f"S median {np.median(ratio):+.2%}, worst {max(ratio):+.2%}"
+        lanes = results["compacted"].diagnostics.lanes
         rows.append(
-            [name, len(results[True].entries), f"{work[False]:.3g}", f"{work[True]:.3g}",
-             f"{1 - work[True] / work[False]:.0%}", f"{results[False].wall_seconds:.1f}",
-             f"{results[True].wall_seconds:.1f}", shown[False], shown[True]]
+            [name, len(results["off"].entries), f"{work['off']:.3g}", f"{work['frozen']:.3g}",
+             f"{1 - work['frozen'] / work['off']:.0%}", f"{results['off'].wall_seconds:.1f}",
+             f"{results['frozen'].wall_seconds:.1f}", f"{results['compacted'].wall_seconds:.1f}",
+             f"{1 - results['compacted'].wall_seconds / results['off'].wall_seconds:.0%}",
+             " ".join(str(n) for n in lanes), shown["off"], shown["frozen"], shown["compacted"]]
         )  # fmt: skip
     headers = [
         "case",
@@ -245,14 +253,21 @@ def budgets_case(args):
         "proposals, budgets off",
         "on",
         "work saved",
-        "wall s off (warm)",
-        "on",
-        "quality off",
-        "on",
+        "wall s: off",
+        "frozen",
+        "compacted",
+        "wall saved",
+        "batch problems per round (compacted)",
+        "quality: off",
+        "frozen",
+        "compacted",
     ]
     return markdown_table(headers, rows) + (
-        "\n\nFrozen problems stop counting (and accepting) proposals, but on the CPU their vmapped lanes still "
-        "compute until the whole batch has converged: the wall time falls only when every problem has."
+        "\n\nOff: every problem runs its whole budget. Frozen: each problem stops drawing work once it has "
+        "converged, but its vmapped lanes still compute. Compacted: frozen problems' lanes leave the batch once "
+        "half are frozen (shiproute_jax.lanes; a halving only when the rounds it saves outlast a compilation). "
+        "Walls after a warm-up run of the whole batch's shape; the compacted run compiles its smaller shapes "
+        "inside its own wall. Batch problems = initial routes x study problems."
     )
 
 

@@ -9,7 +9,8 @@ active, the next rounds run only a half (or a quarter, ...) of the batch
 that holds every active problem, topped up with frozen ones to that size.
 Sizes are the batch's size halved, so a phase compiles at most ``log2(P)``
 new shapes; a halving is made only when the rounds it would save are
-expected to take longer than compiling the new shape (``mode="auto"``).
+expected to take longer than compiling the new shape (``mode="auto"``,
+from the compilations this process has timed: :func:`compile_estimate`).
 
 The full state stays the phase's record: each round gathers the lanes it
 runs from it and scatters them back, so the ladder's adaptation, the
@@ -30,6 +31,17 @@ import numpy as np
 from .kernel.tempering import Ladder, RoundStats
 
 COMPACTION_MODES = ("auto", "always", "never")
+
+# The longest compilation of a round seen in this process (seconds): a phase
+# whose first round hit the compilation cache cannot measure one itself, and
+# a halving compiles a new shape whether or not the first was cached.
+_compile_seconds_seen = [0.0]
+
+
+def compile_estimate(first_round_seconds: float, round_seconds: float) -> float:
+    """Seconds a new round shape is expected to take to compile: this phase's first-round excess, or the longest seen."""
+    _compile_seconds_seen[0] = max(_compile_seconds_seen[0], first_round_seconds - round_seconds)
+    return _compile_seconds_seen[0]
 
 
 class Lanes:

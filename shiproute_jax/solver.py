@@ -44,7 +44,7 @@ from .kernel.tempering import (
     stalled,
     tempering_round,
 )
-from .lanes import Lanes
+from .lanes import Lanes, compile_estimate
 from .problem import Problem, warn_if_ill_posed
 from .process_limits import release_compiled_code_if_needed
 
@@ -603,7 +603,7 @@ def run_phase(
         progress.update(log.best_S[-1])
         if active is not None:
             active = _still_active(log, state, active, plan, round_index + 1)
-            compile_seconds = max(log.first_round_seconds - seconds, 0.0)
+            compile_seconds = compile_estimate(log.first_round_seconds, seconds)
             lanes = lanes.narrowed(active, plan.rounds - round_index - 1, seconds, compile_seconds)
         if stalled(log.best_energy, plan.patience, plan.rounds // 3) or (active is not None and not active.any()):
             break

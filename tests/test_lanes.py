@@ -65,3 +65,11 @@ def test_a_compacted_study_gives_every_problem_the_result_it_gets_in_the_whole_b
         assert b.converged_round == a.converged_round and b.proposals == a.proposals
         assert b.cost["S"] == pytest.approx(a.cost["S"], rel=1e-6)
         np.testing.assert_allclose(b.route, a.route, atol=1e-4)
+
+
+def test_a_cached_first_round_borrows_the_compilation_time_seen_before():
+    from shiproute_jax.lanes import compile_estimate
+
+    seen = compile_estimate(30.0, 2.0)  # a cold first round: 28 s of compilation (or more seen before)
+    assert seen >= 28.0
+    assert compile_estimate(2.1, 2.0) == seen  # a cached first round measures nothing new
