@@ -279,6 +279,11 @@ def test_the_arctangent_free_form_is_the_same_function(has_wind):
         gradient = jax.vmap(jax.grad(loss, argnums=(0, 1)), in_axes=(0, 0, None))
         for g_atan, g_free in zip(gradient(*args, True), gradient(*args, False)):
             assert np.max(np.abs(np.asarray(g_atan - g_free))) < 1e-9
+        # Forward mode, as the kernel takes time rates (the closed-form derivative of the free form).
+        rates = (jnp.asarray(rng.normal(0.0, 1.0, (n, 2))), jnp.asarray(rng.normal(0.0, 0.1, (n, 2))))
+        _, d_atan = jax.jvp(lambda w, h: loss(w, h, True), args, rates)
+        _, d_free = jax.jvp(lambda w, h: loss(w, h, False), args, rates)
+        assert np.max(np.abs(np.asarray(d_atan - d_free))) < 1e-9 and float(jnp.max(jnp.abs(d_atan))) > 0.1
 
 
 def test_gradients_finite_with_smooth_sectors():

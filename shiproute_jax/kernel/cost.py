@@ -241,7 +241,7 @@ def price_pieces(
     )
 
 
-def water_speed(channels, heading, params: CostParams, model: CostModel, differentiated: bool = True):
+def water_speed(channels, heading, params: CostParams, model: CostModel):
     """``u_k = max(u + F, 0.1 u)``: the speed through the water (kn) with the model's speed loss ``F``."""
     speed = jnp.broadcast_to(params.speed, channels.shape[:-1] if model.layout.members == 1 else channels.shape[:-2])
     if model.speed_loss is None:
@@ -249,8 +249,8 @@ def water_speed(channels, heading, params: CostParams, model: CostModel, differe
     if model.layout.members > 1:
         # One timetable for all members: the ship slows for the members' expected sea.
         channels = jnp.einsum("...mc,m->...c", channels, params.member_weights)
-    # Static: the form of the model that is cheapest where it is differentiated, and where it is not.
-    change = model.speed_loss.speed_change(params.speed, channels, heading, params.ship, arctangent=differentiated)
+    # The arctangent-free form: cheaper to evaluate, and to differentiate by its closed-form rule.
+    change = model.speed_loss.speed_change(params.speed, channels, heading, params.ship, arctangent=False)
     return jnp.maximum(params.speed + change, 0.1 * params.speed)
 
 
@@ -296,7 +296,7 @@ def _sample_with_rates(field: Field, layout: FieldLayout, params: CostParams, po
     return values.reshape(shape + tail), rates.reshape(shape + tail), inside.reshape(shape)
 
 
-def _piece_terms(channels, current, tangent, piece_length, params: CostParams, model: CostModel, differentiated=True):
+def _piece_terms(channels, current, tangent, piece_length, params: CostParams, model: CostModel):
     """Hours and comfort of pieces (any leading shape) from what is sampled at their first points.
 
     The speed through the water follows from the speed-loss model at the
@@ -307,7 +307,7 @@ def _piece_terms(channels, current, tangent, piece_length, params: CostParams, m
     calm_heading = tangent
     if current is not None:
         _, calm_heading, _ = over_ground(params.speed, current, tangent)
-    water = water_speed(channels, calm_heading, params, model, differentiated)
+    water = water_speed(channels, calm_heading, params, model)
     if current is not None:
         ground, heading, headway = over_ground(water, current, tangent)
     else:  # water speed is at least a tenth of the calm-water speed: always headway
@@ -350,7 +350,7 @@ def _price_pieces_in_turn(
         inside = inside & inside_current
 
     def terms(channels, current):
-        return _piece_terms(channels, current, tangents, piece_length, params, model, with_rates)
+        return _piece_terms(channels, current, tangents, piece_length, params, model)
 
     if with_rates:
         (_, comfort), (hours_change, comfort_change), (headway, zs) = jax.jvp(
@@ -393,7 +393,7 @@ def _sail_pieces(points, tangents, start_hours, piece_length, params: CostParams
         flow = (None, None, None)
         if current_layout is not None:
             flow = _sample_with_rates(field.current, current_layout, params, point, time)
-        (hours, _), _ = _piece_terms(sea[0], flow[0], tangent, piece_length, params, model, differentiated=False)
+        (hours, _), _ = _piece_terms(sea[0], flow[0], tangent, piece_length, params, model)
         return time + hours, (hours, time, sea, flow)
 
     _, sailed = jax.lax.scan(piece, start_hours, (points, tangents), unroll=min(Q, PIECES_UNROLLED))

@@ -217,11 +217,16 @@ def _smooth_direction_from_components(cross, dot, bn):
     normalising), and ``atan`` of a number below 0.06 is its series to
     ``x^9`` (error below 1e-14). Outside the window the tangent is clamped, so
     the blend is exactly 0 or 1, as the step's. The arctangent is the costliest
-    operation of the model, and it runs at every piece with its derivative.
+    operation of the model, and it runs at every piece. Differentiated, it
+    uses :func:`_smooth_direction_jvp`'s closed-form derivative.
     """
-    sectors = _sector_values(bn)
-    value = sectors[0]
-    for i, bound in enumerate(SECTOR_BOUNDS_DEG):
+    return _smooth_direction(cross, dot, bn)
+
+
+def _blend_positions(cross, dot):
+    """Per sector bound, ``t = (theta - bound + 3 deg) / 6 deg`` (clipped to [0, 1] by the smoothstep), from the tangent."""
+    positions = []
+    for bound in SECTOR_BOUNDS_DEG:
         cos_b, sin_b = math.cos(math.radians(bound)), math.sin(math.radians(bound))
         across = cross * cos_b - dot * sin_b
         along = dot * cos_b + cross * sin_b
@@ -230,9 +235,54 @@ def _smooth_direction_from_components(cross, dot, bn):
         x = jnp.where(ahead, jnp.clip(ratio, -_BLEND_TAN_LIMIT, _BLEND_TAN_LIMIT), jnp.sign(across) * _BLEND_TAN_LIMIT)
         x2 = x * x
         angle = x * (1.0 + x2 * (-1.0 / 3.0 + x2 * (1.0 / 5.0 + x2 * (-1.0 / 7.0 + x2 / 9.0))))
-        t = (jnp.degrees(angle) + SMOOTH_HALF_WIDTH_DEG) / (2.0 * SMOOTH_HALF_WIDTH_DEG)
+        positions.append((jnp.degrees(angle) + SMOOTH_HALF_WIDTH_DEG) / (2.0 * SMOOTH_HALF_WIDTH_DEG))
+    return positions
+
+
+@jax.custom_jvp
+def _smooth_direction(cross, dot, bn):
+    sectors = _sector_values(bn)
+    value = sectors[0]
+    for i, t in enumerate(_blend_positions(cross, dot)):
         value = value + (sectors[i + 1] - sectors[i]) * _smoothstep(t)
     return value
+
+
+def _sector_slopes(bn):
+    """``d C_beta / d BN`` of each sector (zero where the clamp at 0 holds), matching :func:`_sector_values`."""
+    bow, beam, following = 1.7 - 0.03 * (bn - 4.0) ** 2, 0.9 - 0.06 * (bn - 6.0) ** 2, 0.4 - 0.03 * (bn - 8.0) ** 2
+    return (
+        jnp.zeros_like(bn),
+        jnp.where(bow > 0, -0.03 * (bn - 4.0), 0.0),
+        jnp.where(beam > 0, -0.06 * (bn - 6.0), 0.0),
+        jnp.where(following > 0, -0.03 * (bn - 8.0), 0.0),
+    )
+
+
+@_smooth_direction.defjvp
+def _smooth_direction_jvp(primals, tangents):
+    """The blends' derivative in closed form: ``d theta = (d dx - x dd) / (x^2 + d^2)``, ``d t = d theta / 6 deg``.
+
+    Inside a blend window the series is the angle itself (slope 1); outside,
+    the clamped position gives a flat smoothstep. So the tangent needs no
+    derivative of the series, the clamps or the divisions: one quotient for
+    the turn of the encounter angle, shared by the three blends.
+    """
+    cross, dot, bn = primals
+    d_cross, d_dot, d_bn = tangents
+    sectors, slopes = _sector_values(bn), _sector_slopes(bn)
+    size = cross * cross + dot * dot
+    turn = jnp.where(size > 0, (dot * d_cross - cross * d_dot) / jnp.where(size > 0, size, 1.0), 0.0)
+    turn = turn * (180.0 / math.pi) / (2.0 * SMOOTH_HALF_WIDTH_DEG)  # d t per unit change of the inputs
+    value, tangent = sectors[0], slopes[0] * d_bn
+    for i, t in enumerate(_blend_positions(cross, dot)):
+        u = jnp.clip(t, 0.0, 1.0)
+        blend = u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
+        blend_slope = 30.0 * u * u * (1.0 - u) * (1.0 - u)
+        step = sectors[i + 1] - sectors[i]
+        value = value + step * blend
+        tangent = tangent + (slopes[i + 1] - slopes[i]) * d_bn * blend + step * blend_slope * turn
+    return value, tangent
 
 
 def froude_number(speed_kn, length_m):
@@ -303,9 +353,11 @@ def kwon_speed_change(
         "container"; smooth: smoothed direction sectors (default, for
         gradients) or the published steps. All four are static.
       arctangent (static, smoothed sectors only): the encounter angle by its
-        arctangent (cheaper to differentiate) or, False, the blends from the
-        angle's tangent near each bound (cheaper to evaluate; the same values
-        to 1e-14, :func:`_smooth_direction_from_components`).
+        arctangent (the reference form) or, False, the blends from the
+        angle's tangent near each bound, with a closed-form derivative (the
+        kernel's form: cheaper to evaluate and to differentiate; the same
+        values to 1e-14 and derivatives to 1e-9,
+        :func:`_smooth_direction_from_components`).
     """
     _check(loading, hull)
     if has_wind:
