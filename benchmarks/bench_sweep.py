@@ -264,8 +264,8 @@ def budgets_case(args):
     ]
     return markdown_table(headers, rows) + (
         "\n\nOff: every problem runs its whole budget. Frozen: each problem stops drawing work once it has "
-        "converged, but its vmapped lanes still compute. Compacted: frozen problems' lanes leave the batch once "
-        "half are frozen (shiproute_jax.lanes; a halving only when the rounds it saves outlast a compilation). "
+        "converged, but its vmapped lanes still compute. Compacted: frozen problems' lanes leave the batch in "
+        "eighths (shiproute_jax.lanes; a smaller batch only when the rounds it saves outlast a compilation). "
         "Walls after a warm-up run of the whole batch's shape; the compacted run compiles its smaller shapes "
         "inside its own wall. Batch problems = initial routes x study problems."
     )

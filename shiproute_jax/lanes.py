@@ -4,13 +4,13 @@ With per-problem budgets (``solver.PhasePlan.budgets``) a problem that has
 converged freezes: its chains stand still and its proposals stop counting.
 Frozen chains still fill their vmapped lanes, though, so until the whole
 batch has converged each round costs as much as the first. :class:`Lanes`
-drops them: once at most half of the problems that a round runs are still
-active, the next rounds run only a half (or a quarter, ...) of the batch
-that holds every active problem, topped up with frozen ones to that size.
-Sizes are the batch's size halved, so a phase compiles at most ``log2(P)``
-new shapes; a halving is made only when the rounds it would save are
-expected to take longer than compiling the new shape (``mode="auto"``,
-from the compilations this process has timed: :func:`compile_estimate`).
+drops them: the next rounds run only the smallest part of the batch that
+holds every active problem, topped up with frozen ones to that size. Sizes
+are eighths of the batch (7/8, 6/8, ...), then halvings below an eighth
+(:func:`batch_sizes`), so a phase compiles at most ``7 + log2(P / 8)`` new
+shapes; a batch shrinks only when the rounds it would save are expected to
+take longer than compiling the new shape (``mode="auto"``, from the
+compilations this process has timed: :func:`compile_estimate`).
 
 The full state stays the phase's record: each round gathers the lanes it
 runs from it and scatters them back, so the ladder's adaptation, the
@@ -42,6 +42,16 @@ def compile_estimate(first_round_seconds: float, round_seconds: float) -> float:
     """Seconds a new round shape is expected to take to compile: this phase's first-round excess, or the longest seen."""
     _compile_seconds_seen[0] = max(_compile_seconds_seen[0], first_round_seconds - round_seconds)
     return _compile_seconds_seen[0]
+
+
+def batch_sizes(problems: int) -> list[int]:
+    """The sizes a compacted batch may take: eighths of ``problems`` (rounded up), then halvings below an eighth."""
+    sizes = {-(-problems * k // 8) for k in range(1, 9)}
+    size = -(-problems // 8)
+    while size > 1:
+        size = -(-size // 2)
+        sizes.add(size)
+    return sorted(sizes)
 
 
 class Lanes:
@@ -105,7 +115,7 @@ class Lanes:
         return RoundStats(*(widen(a) for a in stats))
 
     def narrowed(self, active, rounds_left: int, round_seconds: float, compile_seconds: float) -> Lanes:
-        """The lanes for the next round: halved while at most half of them hold active problems.
+        """The lanes for the next round: the smallest of :func:`batch_sizes` that holds every active problem.
 
         ``mode="auto"`` halves only when ``rounds_left`` rounds at
         ``round_seconds`` each would save more than ``compile_seconds`` (the
@@ -115,10 +125,9 @@ class Lanes:
             return self
         live = np.arange(self.problems) if self.live is None else self.live
         running = np.asarray(active, bool)[live]
-        size, needed = live.size, max(int(running.sum()), 1)
-        while size // 2 >= needed:
-            size //= 2
-        if size == live.size:
+        needed = max(int(running.sum()), 1)
+        size = min((n for n in batch_sizes(self.problems) if n >= needed), default=live.size)
+        if size >= live.size:
             return self
         saving = rounds_left * round_seconds * (1.0 - size / live.size)
         if self.mode == "auto" and saving <= compile_seconds:

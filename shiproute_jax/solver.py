@@ -556,7 +556,7 @@ class PhasePlan:
     ``min(patience, BUDGET_PATIENCE)`` rounds): its chains and ladder freeze,
     its proposals stop counting, and the phase ends when every problem has.
     Frozen chains would still occupy their vmapped lanes; ``compaction``
-    ("auto", "always", "never") drops them once half the lanes are frozen
+    ("auto", "always", "never") drops them from the batch in eighths
     (:mod:`shiproute_jax.lanes`), so the rounds get cheaper as problems converge.
     """
 

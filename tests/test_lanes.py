@@ -9,15 +9,19 @@ from shiproute_jax.kernel.tempering import RoundStats
 from shiproute_jax.lanes import Lanes
 
 
-def test_lanes_halve_while_half_of_them_are_frozen_and_keep_every_active_problem():
-    lanes = Lanes(8, 2, mode="always")
-    active = np.array([0, 1, 0, 0, 1, 0, 1, 0], bool)
-    half = lanes.narrowed(active, rounds_left=3, round_seconds=1.0, compile_seconds=0.0)
-    assert half.size == 4 and set(np.flatnonzero(active)) <= set(half.live)
-    np.testing.assert_array_equal(half.groups, (half.live[:, None] * 2 + np.arange(2)).ravel())
-    one = half.narrowed(np.eye(8, dtype=bool)[4], 2, 1.0, 0.0)
-    assert one.live.tolist() == [4]
-    assert half.narrowed(active, 2, 1.0, 0.0) is half  # 3 active of 4: no halving
+def test_lanes_shrink_to_the_smallest_allowed_size_that_keeps_every_active_problem():
+    from shiproute_jax.lanes import batch_sizes
+
+    assert batch_sizes(768) == [1, 2, 3, 6, 12, 24, 48, 96, 192, 288, 384, 480, 576, 672, 768]
+    lanes = Lanes(16, 2, mode="always")
+    active = np.zeros(16, bool)
+    active[[1, 4, 6, 9, 13]] = True  # 5 of 16: the next size up is 6 (3/8)
+    part = lanes.narrowed(active, rounds_left=3, round_seconds=1.0, compile_seconds=0.0)
+    assert part.size == 6 and set(np.flatnonzero(active)) <= set(part.live)
+    np.testing.assert_array_equal(part.groups, (part.live[:, None] * 2 + np.arange(2)).ravel())
+    assert part.narrowed(active, 2, 1.0, 0.0) is part  # still 5 active: no smaller size holds them
+    one = part.narrowed(np.eye(16, dtype=bool)[9], 2, 1.0, 0.0)
+    assert one.live.tolist() == [9]
 
 
 def test_auto_halves_only_when_the_rounds_saved_outlast_a_compilation_and_never_on_several_devices():
