@@ -43,13 +43,15 @@ class Seed:
         self.name, self.polyline, self.origin = name, np.asarray(polyline, dtype=np.float64), origin
 
 
-def initial_routes(problem, timings: dict | None = None, alphas=None) -> list[Seed]:
+def initial_routes(problem, timings: dict | None = None, alphas=None, departures=None) -> list[Seed]:
     """The initial routes of ``problem`` (each at least two points, start and end exact).
 
-    ``alphas`` (a study's alpha axis): the corridors are searched in turn at
-    its lowest and highest alpha instead of the problem's, so that both ends
-    of the trade-off get their own corridors (at alpha 0.3 and 0.9 on the demo
-    they go different ways through the islands).
+    ``alphas``, ``departures`` (a study's axes; departures as offsets on the
+    field's time axis, like ``problem.departure_offset_hours``): the
+    corridors are searched in turn at the lowest and highest of each instead
+    of the problem's own, so that both ends of the trade-off and of the
+    departure window get their own corridors (at alpha 0.3 and 0.9 on the
+    demo they go different ways through the islands).
     """
     if problem.families:
         return [Seed(name, line, "given") for name, line in problem.families]
@@ -58,8 +60,8 @@ def initial_routes(problem, timings: dict | None = None, alphas=None) -> list[Se
         return [direct] + bow_seeds(problem, direct)
     timings = {} if timings is None else timings
     t0 = time.perf_counter()
-    span = None if alphas is None or min(alphas) == max(alphas) else [min(alphas), max(alphas)]
-    seeds = corridor_seeds(problem, problem.optimiser.corridors, span)
+    ends = [None if a is None or min(a) == max(a) else [min(a), max(a)] for a in (alphas, departures)]
+    seeds = corridor_seeds(problem, problem.optimiser.corridors, *ends)
     timings["corridors"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     seeds += family_seeds(problem, problem.optimiser.bypass_families)
@@ -79,11 +81,12 @@ def _within_capacity(problem, seeds: list[Seed]) -> list[Seed]:
     return [seeds[i] for i in routes_within_capacity(problem, [seed.polyline for seed in seeds])]
 
 
-def corridor_seeds(problem, count: int, alphas=None) -> list[Seed]:
+def corridor_seeds(problem, count: int, alphas=None, departures=None) -> list[Seed]:
     """Up to ``count`` diverse corridors of the lattice search, cheapest first.
 
-    ``alphas``: the cost weights to search at, in turn (default: the
-    problem's); each corridor's name then says which.
+    ``alphas``, ``departures``: the cost weights and departure offsets to
+    search at, each pair in turn (default: the problem's); each corridor's
+    name then says which.
     """
     if count <= 0:
         return []
@@ -98,13 +101,18 @@ def corridor_seeds(problem, count: int, alphas=None) -> list[Seed]:
     search = _lattice_searcher(problem, lattice, source, target)
     penalty = np.zeros(lattice.points.shape[0], np.float32)
     width = max(3.0 * lattice.cell_nm, 0.03 * problem.straight_length_nm)
-    bases = [problem.alpha] if alphas is None else [float(a) for a in alphas]
-    ladders = [search_alphas(a) for a in bases]
+    bases = [
+        (float(a), float(d))
+        for a in ([problem.alpha] if alphas is None else alphas)
+        for d in ([problem.departure_offset_hours] if departures is None else departures)
+    ]
+    bases = bases[::2] + bases[1::2]  # both alphas at the first departure, then at the next
+    ladders = [search_alphas(a) for a, _ in bases]
     seeds, paths = [], []
     for attempt in range(count):
-        weights, parent = ladders[attempt % len(bases)], None
+        (_, departure), weights, parent = bases[attempt % len(bases)], ladders[attempt % len(bases)], None
         while weights and parent is None:
-            parent = search(weights[0], penalty)
+            parent = search(weights[0], departure, penalty)
             if parent is None:
                 del weights[0]  # the end is unreachable in the forecast's time: weigh time more
         if parent is None:
@@ -120,13 +128,18 @@ def corridor_seeds(problem, count: int, alphas=None) -> list[Seed]:
         polyline = merge_short_legs(
             polyline, problem.spacing, problem.geometry_object, obstacle_index(problem.obstacles)
         )
-        label = "" if alphas is None else f" (alpha {bases[attempt % len(bases)]:g})"
-        seeds.append(Seed(f"corridor {len(seeds) + 1}{label}", polyline, "corridor"))
+        seeds.append(
+            Seed(
+                f"corridor {len(seeds) + 1}{_label(problem, alphas, departures, bases[attempt % len(bases)])}",
+                polyline,
+                "corridor",
+            )
+        )
     return seeds
 
 
 def _lattice_searcher(problem, lattice, source: int, target: int):
-    """``search(alpha, penalty)``: the parents of a lattice search at cost weight ``alpha``, None if the end is unreachable."""
+    """``search(alpha, departure, penalty)``: the parents of a lattice search, None if the end is unreachable."""
     # Edges are priced with fewer pieces than the route (they are short, and a
     # corridor is refined exactly later): half the search's cost.
     model = dataclasses.replace(
@@ -140,15 +153,25 @@ def _lattice_searcher(problem, lattice, source: int, target: int):
     lengths = np.asarray(edges.length)[lattice.neighbours >= 0]
     shortest = float(lengths.min()) if lengths.size else 0.0
 
-    def search(alpha: float, penalty):
+    def search(alpha: float, departure: float, penalty):
         min_edge = alpha * shortest / problem.speed if problem.comfort_model == "beam" else 0.0
-        weighted = params._replace(alpha=jnp.asarray(alpha, params.alpha.dtype))
+        weighted = params._replace(
+            alpha=jnp.asarray(alpha, params.alpha.dtype), departure_offset=jnp.asarray(departure, params.alpha.dtype)
+        )
         labels = lattice_search(
             edges, neighbours, source, target, jnp.asarray(penalty), np.float32(0.999 * min_edge), weighted, field, model
         )  # fmt: skip
         return np.asarray(labels.parent) if np.isfinite(float(labels.cost[target])) else None
 
     return search
+
+
+def _label(problem, alphas, departures, base) -> str:
+    """What a corridor's name adds when a study chose its weight and departure: "" for the problem's own."""
+    parts = ([] if alphas is None else [f"alpha {base[0]:g}"]) + (
+        [] if departures is None else [f"departure {base[1] - problem.departure_offset_hours:+g} h"]
+    )
+    return f" ({', '.join(parts)})" if parts else ""
 
 
 SEARCH_ALPHA_STEPS = 2  # weights halfway to time alone before time alone

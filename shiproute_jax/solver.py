@@ -304,11 +304,11 @@ def check_endpoints(problem: Problem) -> None:
         )
 
 
-def default_families(problem: Problem, alphas=None) -> list[tuple[str, np.ndarray]]:
-    """Named initial polylines (see ``seeding.initial_routes``; ``alphas``: a study's alpha axis)."""
+def default_families(problem: Problem, alphas=None, departures=None) -> list[tuple[str, np.ndarray]]:
+    """Named initial polylines (see ``seeding.initial_routes``; ``alphas``, ``departures``: a study's axes)."""
     from .seeding import initial_routes
 
-    return [(seed.name, seed.polyline) for seed in initial_routes(problem, alphas=alphas)]
+    return [(seed.name, seed.polyline) for seed in initial_routes(problem, alphas=alphas, departures=departures)]
 
 
 def working_capacity(problem: Problem, counts) -> int:

@@ -233,7 +233,9 @@ def _study(
 ) -> Study:
     wall = time.perf_counter()
     check_endpoints(problem)
-    families = default_families(problem, axes.alphas)
+    base = problem.departure_offset_hours
+    departures = [base + h for h in axes.departure_hours] if axes.departure_hours is not None else [base]
+    families = default_families(problem, axes.alphas, None if axes.departure_hours is None else departures)
     setup = _Setup(
         problem,
         axes,
@@ -244,8 +246,6 @@ def _study(
         *stopping,
         finish,
     )
-    base = problem.departure_offset_hours
-    departures = [base + h for h in axes.departure_hours] if axes.departure_hours is not None else [base]
     combos = [
         (a, d, w)
         for a in axes.alphas or [problem.alpha]

@@ -80,3 +80,12 @@ def test_a_study_searches_its_corridors_at_both_ends_of_its_alpha_axis():
     assert [s.name for s in seeding.initial_routes(problem, alphas=[0.5])] == [
         s.name for s in seeding.initial_routes(problem)
     ]  # one alpha: the problem's own search, names unchanged
+
+
+def test_a_study_over_departures_searches_at_the_first_and_the_last():
+    problem = _short_forecast_problem(0.5, 130.0)
+    problem = problem.replace(optimiser=problem.optimiser.replace(corridors=4))
+    seeds = seeding.initial_routes(problem, alphas=[0.05, 1.0], departures=[0.0, 10.0])
+    names = [seed.name for seed in seeds if seed.origin == "corridor"]
+    assert names[0].endswith("(alpha 0.05, departure +0 h)") and names[1].endswith("(alpha 1, departure +0 h)")
+    assert any(name.endswith("departure +10 h)") for name in names)
