@@ -536,7 +536,7 @@ def waypoints_of(problem: Problem, polyline, spacing: float | None = None) -> tu
 # limit of 2 L_d, so the annealer takes it as it is. (Seen: at alpha 0.3 on
 # the demo, every lattice corridor runs 900 nm through the islands and needs
 # 129 waypoints at 10 nm, one more than the capacity of 128; dropping them left
-# only the bypass families, 9 % dearer than the corridor's optimum.)
+# only the bypass families, and a route 18 % dearer: S 40.47 against 33.14.)
 COARSEST_SEED_SPACING = 1.875
 SEED_SPACING_STEPS = 8
 

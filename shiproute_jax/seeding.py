@@ -110,9 +110,9 @@ def corridor_seeds(problem, count: int, alphas=None, departures=None) -> list[Se
     ladders = [search_alphas(a) for a, _ in bases]
     seeds, paths = [], []
     for attempt in range(count):
-        (_, departure), weights, parent = bases[attempt % len(bases)], ladders[attempt % len(bases)], None
+        base, weights, parent = bases[attempt % len(bases)], ladders[attempt % len(bases)], None
         while weights and parent is None:
-            parent = search(weights[0], departure, penalty)
+            parent = search(weights[0], base[1], penalty)
             if parent is None:
                 del weights[0]  # the end is unreachable in the forecast's time: weigh time more
         if parent is None:
@@ -128,13 +128,8 @@ def corridor_seeds(problem, count: int, alphas=None, departures=None) -> list[Se
         polyline = merge_short_legs(
             polyline, problem.spacing, problem.geometry_object, obstacle_index(problem.obstacles)
         )
-        seeds.append(
-            Seed(
-                f"corridor {len(seeds) + 1}{_label(problem, alphas, departures, bases[attempt % len(bases)])}",
-                polyline,
-                "corridor",
-            )
-        )
+        name = f"corridor {len(seeds) + 1}{_label(problem, alphas, departures, base)}"
+        seeds.append(Seed(name, polyline, "corridor"))
     return seeds
 
 

@@ -209,20 +209,6 @@ def direction_coefficient(theta_deg, bn, smooth: bool = True):
 _BLEND_TAN_LIMIT = 0.06  # beyond tan(3.4 deg): outside every blend window of +-SMOOTH_HALF_WIDTH_DEG
 
 
-def _smooth_direction_from_components(cross, dot, bn):
-    """``direction_coefficient(theta, bn, smooth=True)`` from ``|h x s|`` and ``h . s`` (``theta = atan2``), without it.
-
-    Each blend needs ``theta - bound`` only inside its window of +-3 deg: there
-    ``tan(theta - bound) = (|x| cos b - d sin b) / (d cos b + |x| sin b)`` (no
-    normalising), and ``atan`` of a number below 0.06 is its series to
-    ``x^9`` (error below 1e-14). Outside the window the tangent is clamped, so
-    the blend is exactly 0 or 1, as the step's. The arctangent is the costliest
-    operation of the model, and it runs at every piece. Differentiated, it
-    uses :func:`_smooth_direction_jvp`'s closed-form derivative.
-    """
-    return _smooth_direction(cross, dot, bn)
-
-
 def _blend_positions(cross, dot):
     """Per sector bound, ``t = (theta - bound + 3 deg) / 6 deg`` (clipped to [0, 1] by the smoothstep), from the tangent."""
     positions = []
@@ -240,7 +226,17 @@ def _blend_positions(cross, dot):
 
 
 @jax.custom_jvp
-def _smooth_direction(cross, dot, bn):
+def _smooth_direction_from_components(cross, dot, bn):
+    """``direction_coefficient(theta, bn, smooth=True)`` from ``|h x s|`` and ``h . s`` (``theta = atan2``), without it.
+
+    Each blend needs ``theta - bound`` only inside its window of +-3 deg: there
+    ``tan(theta - bound) = (|x| cos b - d sin b) / (d cos b + |x| sin b)`` (no
+    normalising), and ``atan`` of a number below 0.06 is its series to
+    ``x^9`` (error below 1e-14). Outside the window the tangent is clamped, so
+    the blend is exactly 0 or 1, as the step's. The arctangent is the costliest
+    operation of the model, and it runs at every piece. Differentiated, it
+    uses :func:`_smooth_direction_jvp`'s closed-form derivative.
+    """
     sectors = _sector_values(bn)
     value = sectors[0]
     for i, t in enumerate(_blend_positions(cross, dot)):
@@ -259,7 +255,7 @@ def _sector_slopes(bn):
     )
 
 
-@_smooth_direction.defjvp
+@_smooth_direction_from_components.defjvp
 def _smooth_direction_jvp(primals, tangents):
     """The blends' derivative in closed form: ``d theta = (d dx - x dd) / (x^2 + d^2)``, ``d t = d theta / 6 deg``.
 
@@ -277,8 +273,7 @@ def _smooth_direction_jvp(primals, tangents):
     value, tangent = sectors[0], slopes[0] * d_bn
     for i, t in enumerate(_blend_positions(cross, dot)):
         u = jnp.clip(t, 0.0, 1.0)
-        blend = u * u * u * (10.0 + u * (-15.0 + 6.0 * u))
-        blend_slope = 30.0 * u * u * (1.0 - u) * (1.0 - u)
+        blend, blend_slope = _smoothstep(t), 30.0 * u * u * (1.0 - u) * (1.0 - u)
         step = sectors[i + 1] - sectors[i]
         value = value + step * blend
         tangent = tangent + (slopes[i + 1] - slopes[i]) * d_bn * blend + step * blend_slope * turn
