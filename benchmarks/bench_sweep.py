@@ -156,38 +156,93 @@ def beam_case(args):
     return text
 
 
-def aegean_case(args):
+def aegean_axes(args):
+    alphas = [round(float(a), 4) for a in np.linspace(0.3, 0.9, args.aegean_alphas)]
+    departures = [3.0 * i for i in range(args.aegean_departures)]
+    n = len(alphas) * len(departures)
+    pick = np.unique(np.round(np.linspace(0, n - 1, min(args.aegean_solos, n))).astype(int))
+    problems = [(a, d) for a in alphas for d in departures]  # the study's order: alpha-major
+    return alphas, departures, [(int(i), *problems[i]) for i in pick]
+
+
+def aegean_study(args) -> dict:
+    """The 128-problem study in this process: its wall, peak RSS and each problem's S."""
     from shiproute_jax.demo import demo_scenario_path
     from shiproute_jax.problem import load_problem
-    from shiproute_jax.solver import solve
     from shiproute_jax.studies import run_study
 
     problem = load_problem(demo_scenario_path())
-    alphas = [round(float(a), 4) for a in np.linspace(0.3, 0.9, args.aegean_alphas)]
-    departures = [3.0 * i for i in range(args.aegean_departures)]
+    alphas, departures, _ = aegean_axes(args)
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     study = run_study(problem, alphas=alphas, departure_hours=departures, seed=0)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    n = len(study.entries)
-    feasible = sum(e.feasible for e in study.entries)
-    frozen = sum(e.converged_round is not None for e in study.entries)
-    pick = np.unique(np.round(np.linspace(0, n - 1, min(args.aegean_solos, n))).astype(int))
-    gaps = []
+    entries = [
+        dict(
+            alpha=e.alpha,
+            departure=e.departure_offset_hours,
+            S=float(e.cost["S"]),
+            feasible=bool(e.feasible),
+            converged_round=None if e.converged_round is None else int(e.converged_round),
+        )
+        for e in study.entries
+    ]
+    routes = len(study.diagnostics.best_energy[0]) // len(entries)
+    return dict(wall=study.wall_seconds, peak=peak, before=before, routes=routes, entries=entries)
+
+
+def aegean_solos(args) -> dict:
+    """The sample problems solved alone with 4x the rounds: each one's S."""
+    from shiproute_jax.demo import demo_scenario_path
+    from shiproute_jax.problem import load_problem
+    from shiproute_jax.solver import solve
+
+    problem = load_problem(demo_scenario_path())
     longer = problem.optimiser.replace(rounds=4 * problem.optimiser.rounds)
-    for i in pick:
-        entry = study.entries[i]
-        alone = problem.replace(alpha=entry.alpha, departure_offset_hours=entry.departure_offset_hours)
-        result = solve(alone.replace(optimiser=longer), seed=0)
-        gaps.append(entry.cost["S"] / result.cost["S"] - 1)
-        print(f"[aegean solo {i}] gap {gaps[-1]:+.2%}", file=sys.stderr, flush=True)
+    solos = []
+    for index, alpha, departure in aegean_axes(args)[2]:
+        alone = problem.replace(alpha=alpha, departure_offset_hours=departure, optimiser=longer)
+        result = solve(alone, seed=0)
+        solos.append(dict(index=index, alpha=alpha, departure=departure, S=float(result.cost["S"])))
+        print(f"[aegean solo {index}] alpha {alpha} +{departure:g} h: S {result.cost['S']:.4f}", file=sys.stderr)
+    return dict(rounds=longer.rounds, solos=solos)
+
+
+def aegean_case(args):
+    """Study and solos in this process (``--aegean-part all``), or one of them kept for a later table.
+
+    ``--aegean-part study`` and ``--aegean-part solos`` (with ``--keep``) run
+    the two halves in separate processes, e.g. on separate cores; the table is
+    printed by whichever finds the other's file.
+    """
+    parts = {"study": aegean_study, "solos": aegean_solos}
+    found = {}
+    for name, run in parts.items():
+        kept = args.keep / f"aegean_{name}.json" if args.keep else None
+        if args.aegean_part in ("all", name):
+            found[name] = run(args)
+            if kept:
+                kept.parent.mkdir(parents=True, exist_ok=True)
+                kept.write_text(json.dumps(found[name], indent=1))
+        elif kept and kept.exists():
+            found[name] = json.loads(kept.read_text())
+    if len(found) < 2:
+        return f"Aegean {args.aegean_part} kept in {args.keep}; the table needs the other part too."
+    return aegean_table(args, found["study"], found["solos"])
+
+
+def aegean_table(args, study: dict, solos: dict) -> str:
+    alphas, departures, _ = aegean_axes(args)
+    entries = study["entries"]
+    n = len(entries)
+    gaps = [entries[s["index"]]["S"] / s["S"] - 1 for s in solos["solos"]]
     rows = [
         [
             f"{len(alphas)} alphas x {len(departures)} departures = {n}",
-            f"{study.wall_seconds:.1f}",
-            f"{peak:.0f} (before {before:.0f})",
-            f"{feasible}/{n}",
-            f"{frozen}/{n}",
-            f"{len(pick)}",
+            f"{study['wall']:.1f}",
+            f"{study['peak']:.0f} (before {study['before']:.0f})",
+            f"{sum(e['feasible'] for e in entries)}/{n}",
+            f"{sum(e['converged_round'] is not None for e in entries)}/{n}",
+            f"{len(gaps)}",
             f"{100 * np.median(gaps):+.2f} %",
             f"{100 * max(gaps):+.2f} %",
         ]
@@ -203,11 +258,12 @@ def aegean_case(args):
         "worst gap",
     ]
     text = markdown_table(headers, rows)
+    each = ", ".join(f"{s['alpha']:g}/+{s['departure']:g} h {100 * g:+.2f} %" for s, g in zip(solos["solos"], gaps))
     text += (
-        f"\n\nGap = study S / S of `solve` of that problem alone with {longer.rounds} rounds (4x; the solve also "
+        f"\n\nGap = study S / S of `solve` of that problem alone with {solos['rounds']} rounds (4x; the solve also "
         "polishes against the exact coast); negative: the study did better. The solos are a sample of the "
-        f"{n} problems, evenly spread over the study's order (alpha-major). "
-        f"Initial routes per problem: {len(study.diagnostics.best_energy[0]) // n}."
+        f"{n} problems, evenly spread over the study's order (alpha-major): {each}. "
+        f"Initial routes per problem: {study['routes']}."
     )
     return text
 
@@ -283,7 +339,8 @@ def main(argv=None):
     parser.add_argument("--aegean-departures", type=int, default=16)
     parser.add_argument("--aegean-solos", type=int, default=16, help="problems solved alone with 4x budget")
     parser.add_argument("--budget-alphas", type=int, default=256)
-    parser.add_argument("--keep", type=pathlib.Path, help="beam: keep each study's JSON in this folder")
+    parser.add_argument("--keep", type=pathlib.Path, help="beam: each study's JSON; aegean: each part's, here")
+    parser.add_argument("--aegean-part", default="all", choices=["all", "study", "solos"], help="see aegean_case")
     parser.add_argument("--budget-aegean", action="store_true", help="budgets: also a 3 x 2 Aegean study")
     args = parser.parse_args(argv)
     args.sizes = sorted(int(s) for s in (args.sizes or ("16" if args.quick else "16,64,256,1024")).split(","))
