@@ -199,11 +199,17 @@ def aegean_solos(args) -> dict:
     problem = load_problem(demo_scenario_path())
     longer = problem.optimiser.replace(rounds=4 * problem.optimiser.rounds)
     solos = []
-    for index, alpha, departure in aegean_axes(args)[2]:
+    shard, shards = args.aegean_shard
+    for index, alpha, departure in aegean_axes(args)[2][shard::shards]:
         alone = problem.replace(alpha=alpha, departure_offset_hours=departure, optimiser=longer)
+        started = time.perf_counter()
         result = solve(alone, seed=0)
-        solos.append(dict(index=index, alpha=alpha, departure=departure, S=float(result.cost["S"])))
-        print(f"[aegean solo {index}] alpha {alpha} +{departure:g} h: S {result.cost['S']:.4f}", file=sys.stderr)
+        wall = time.perf_counter() - started
+        solos.append(dict(index=index, alpha=alpha, departure=departure, S=float(result.cost["S"]), wall=wall))
+        print(
+            f"[aegean solo {index}] alpha {alpha} +{departure:g} h: S {result.cost['S']:.4f}, {wall:.0f} s",
+            file=sys.stderr,
+        )
     return dict(rounds=longer.rounds, solos=solos)
 
 
@@ -211,23 +217,38 @@ def aegean_case(args):
     """Study and solos in this process (``--aegean-part all``), or one of them kept for a later table.
 
     ``--aegean-part study`` and ``--aegean-part solos`` (with ``--keep``) run
-    the two halves in separate processes, e.g. on separate cores; the table is
-    printed by whichever finds the other's file.
+    the two halves in separate processes, e.g. on separate cores, and
+    ``--aegean-shard K/M`` splits the solos over M processes; the table is
+    printed by whichever process finds the study and every solo kept
+    (``--aegean-part table`` only gathers them).
     """
-    parts = {"study": aegean_study, "solos": aegean_solos}
     found = {}
-    for name, run in parts.items():
-        kept = args.keep / f"aegean_{name}.json" if args.keep else None
-        if args.aegean_part in ("all", name):
-            found[name] = run(args)
-            if kept:
-                kept.parent.mkdir(parents=True, exist_ok=True)
-                kept.write_text(json.dumps(found[name], indent=1))
-        elif kept and kept.exists():
-            found[name] = json.loads(kept.read_text())
-    if len(found) < 2:
-        return f"Aegean {args.aegean_part} kept in {args.keep}; the table needs the other part too."
+    if args.aegean_part in ("all", "study"):
+        found["study"] = aegean_study(args)
+        _keep(args, "aegean_study.json", found["study"])
+    if args.aegean_part in ("all", "solos"):
+        shard, shards = args.aegean_shard
+        found["solos"] = aegean_solos(args)
+        _keep(args, "aegean_solos.json" if shards == 1 else f"aegean_solos_{shard}of{shards}.json", found["solos"])
+    if args.keep:
+        found.setdefault("study", _kept(args.keep / "aegean_study.json"))
+        shards = [_kept(path) for path in sorted(args.keep.glob("aegean_solos*.json"))]
+        solos = sorted((s for kept in shards for s in kept["solos"]), key=lambda s: s["index"])
+        found["solos"] = dict(rounds=shards[0]["rounds"], solos=solos) if shards else None
+    wanted = len(aegean_axes(args)[2])
+    if found["study"] is None or found["solos"] is None or len(found["solos"]["solos"]) < wanted:
+        return f"Aegean {args.aegean_part} kept in {args.keep}; the table needs the study and all {wanted} solos."
     return aegean_table(args, found["study"], found["solos"])
+
+
+def _keep(args, name: str, figures: dict) -> None:
+    if args.keep:
+        args.keep.mkdir(parents=True, exist_ok=True)
+        (args.keep / name).write_text(json.dumps(figures, indent=1))
+
+
+def _kept(path: pathlib.Path):
+    return json.loads(path.read_text()) if path.exists() else None
 
 
 def aegean_table(args, study: dict, solos: dict) -> str:
@@ -340,9 +361,13 @@ def main(argv=None):
     parser.add_argument("--aegean-solos", type=int, default=16, help="problems solved alone with 4x budget")
     parser.add_argument("--budget-alphas", type=int, default=256)
     parser.add_argument("--keep", type=pathlib.Path, help="beam: each study's JSON; aegean: each part's, here")
-    parser.add_argument("--aegean-part", default="all", choices=["all", "study", "solos"], help="see aegean_case")
+    parser.add_argument(
+        "--aegean-part", default="all", choices=["all", "study", "solos", "table"], help="see aegean_case"
+    )
+    parser.add_argument("--aegean-shard", default="0/1", help="solos: K/M runs every M-th solo from the K-th")
     parser.add_argument("--budget-aegean", action="store_true", help="budgets: also a 3 x 2 Aegean study")
     args = parser.parse_args(argv)
+    args.aegean_shard = tuple(int(v) for v in args.aegean_shard.split("/"))
     args.sizes = sorted(int(s) for s in (args.sizes or ("16" if args.quick else "16,64,256,1024")).split(","))
     args.numpy_alphas = args.numpy_alphas or (4 if args.quick else 32)
     if args.quick:
