@@ -60,7 +60,9 @@ def initial_routes(problem, timings: dict | None = None, alphas=None, departures
         return [direct] + bow_seeds(problem, direct)
     timings = {} if timings is None else timings
     t0 = time.perf_counter()
-    ends = [None if a is None or min(a) == max(a) else [min(a), max(a)] for a in (alphas, departures)]
+    ends = [
+        _axis_ends(axis, own) for axis, own in ((alphas, problem.alpha), (departures, problem.departure_offset_hours))
+    ]
     seeds = corridor_seeds(problem, problem.optimiser.corridors, *ends)
     timings["corridors"] = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -72,6 +74,14 @@ def initial_routes(problem, timings: dict | None = None, alphas=None, departures
     if not seeds:
         raise InfeasibleProblemError(_no_route_message(problem))
     return _within_capacity(problem, seeds)
+
+
+def _axis_ends(axis, own):
+    """The lowest and highest of a study's axis (one value if they agree); None without one, or at the problem's own."""
+    if axis is None:
+        return None
+    ends = sorted({float(min(axis)), float(max(axis))})
+    return None if ends == [float(own)] else ends
 
 
 def _within_capacity(problem, seeds: list[Seed]) -> list[Seed]:

@@ -24,6 +24,7 @@ from .errors import InfeasibleProblemError, ShiprouteError
 from .problem import Problem
 from .seeding import densify_polyline
 from .solver import (
+    FINISH_CANDIDATES,
     best_exact,
     check_endpoints,
     default_families,
@@ -180,8 +181,9 @@ def run_study(
     one whose single combination exceeds it is refused. ``budgets=False``
     runs every problem its whole budget (to measure what the per-problem
     budgets save). With obstacles, each problem's best
-    ``STUDY_FINISH_CANDIDATES`` routes are polished against the exact coast,
-    as ``solve`` finishes its seeds (5-6 s per problem on the demo, serial);
+    ``STUDY_FINISH_CANDIDATES`` routes, from the annealed bests and the
+    initial routes of its families, are polished against the exact coast, as
+    ``solve`` finishes its seeds (seconds per problem on the demo, serial);
     ``finish=False`` skips it. ``compaction`` ("auto", "always", "never"):
     whether converged problems' lanes are dropped from the batch
     (:mod:`shiproute_jax.lanes`).
@@ -293,7 +295,7 @@ def _run_chunk(setup: _Setup, combos: list, start: int, size: int, progress: boo
     return [_entry(setup, outcome, j, size, combo) for j, combo in enumerate(real)], outcome
 
 
-STUDY_FINISH_CANDIDATES = 2  # per problem, its best routes polished against the exact coast
+STUDY_FINISH_CANDIDATES = FINISH_CANDIDATES + 1  # per problem, as many polished against the exact coast as solve
 NEIGHBOUR_PASSES = 4  # passes of borrowing; a good route travels one step along an axis per pass
 
 
@@ -371,17 +373,20 @@ def _entry(setup: _Setup, outcome, index: int, n_combos: int, combo) -> StudyEnt
     problem, axes, families = setup.problem, setup.axes, setup.families
     weights = None if setup.weightings is None else setup.weightings[w]
     options = dict(alpha=alpha, departure_offset=departure, member_weights=weights)
-    pool = []
+    pool = []  # per family: its annealed best, then its initial route
     for r in range(len(families)):
-        annealed = best_exact(problem, outcome.candidates[r * n_combos + index], **options)
-        pool.append(min((annealed, evaluate_exact(problem, setup.initial[r], **options)), key=preference))
+        pool.append(best_exact(problem, outcome.candidates[r * n_combos + index], **options))
+        pool.append(evaluate_exact(problem, setup.initial[r], **options))
     if setup.finish and problem.obstacles:
-        # As solve finishes its seeds: the best few polished against the exact
-        # coast (the kernel's land test is conservative near a coast; in open
-        # water the kernel's own polish has done this).
+        # As solve finishes its seeds: the best few of both polished against
+        # the exact coast (the kernel's land test is conservative near a coast;
+        # in open water the kernel's own polish has done this). A lattice
+        # corridor polished as it is can settle in a better basin than the one
+        # its annealing drifted to.
         pool = tighten_best(problem, pool, count=STUDY_FINISH_CANDIDATES, **options)
-    r = min(range(len(pool)), key=lambda i: preference(pool[i]))
-    p, cost, name = r * n_combos + index, pool[r], families[r][0]
+    best = min(range(len(pool)), key=lambda i: preference(pool[i]))
+    r = best // 2
+    p, cost, name = r * n_combos + index, pool[best], families[r][0]
     return StudyEntry(
         alpha,
         departure,

@@ -79,7 +79,19 @@ def test_a_study_searches_its_corridors_at_both_ends_of_its_alpha_axis():
     assert names[0].endswith("(alpha 0.05)")  # the lowest first, then the highest, in turn
     assert [s.name for s in seeding.initial_routes(problem, alphas=[0.5])] == [
         s.name for s in seeding.initial_routes(problem)
-    ]  # one alpha: the problem's own search, names unchanged
+    ]  # one alpha, the problem's own: the problem's own search, names unchanged
+
+
+def test_a_study_of_one_other_alpha_searches_at_that_alpha_not_the_problems():
+    problem = _short_forecast_problem(0.5, 130.0)
+    seeds = [s for s in seeding.initial_routes(problem, alphas=[0.05]) if s.origin == "corridor"]
+    alone = [s for s in seeding.initial_routes(problem.replace(alpha=0.05)) if s.origin == "corridor"]
+    assert seeds and all(seed.name.endswith("(alpha 0.05)") for seed in seeds)
+    assert len(seeds) == len(alone)
+    for seed, own in zip(seeds, alone):
+        np.testing.assert_array_equal(seed.polyline, own.polyline)
+    at_half = [s for s in seeding.initial_routes(problem) if s.origin == "corridor"]
+    assert any(not np.array_equal(a.polyline, b.polyline) for a, b in zip(alone, at_half))  # the weight matters here
 
 
 def test_a_study_over_departures_searches_at_the_first_and_the_last():

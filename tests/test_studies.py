@@ -204,3 +204,21 @@ def test_a_study_with_land_polishes_each_problems_best_against_the_exact_coast()
         assert b.cost["S"] == pytest.approx(evaluate_exact(problem, b.route, alpha=b.alpha).S, rel=1e-12)
         gains.append(1 - b.cost["S"] / a.cost["S"])
     assert max(gains) > 1e-5  # the kernel's conservative land test left room along the coast
+
+
+@pytest.mark.slow  # about 2 min on 2 cores: CI runs it
+def test_a_study_of_the_demo_at_one_alpha_finishes_as_well_as_solve():
+    # At alpha 0.3 solve's best is its first lattice corridor polished as it
+    # is (S 33.14); its annealed best settles in a dearer basin (34.3 before
+    # polishing). A study must search its corridors at its own alpha and
+    # polish initial routes as well as annealed ones to find it.
+    from shiproute_jax.demo import demo_scenario_path
+    from shiproute_jax.problem import load_problem
+    from shiproute_jax.solver import solve
+    from shiproute_jax.studies import run_study
+
+    problem = load_problem(demo_scenario_path())
+    alone = solve(problem.replace(alpha=0.3), seed=0)
+    (entry,) = run_study(problem, alphas=[0.3], seed=0).entries
+    assert entry.feasible and entry.family.startswith("corridor") and "(alpha 0.3)" in entry.family
+    assert entry.cost["S"] <= alone.cost["S"] * (1 + 1e-3)
