@@ -296,18 +296,25 @@ def _sample_with_rates(field: Field, layout: FieldLayout, params: CostParams, po
     return values.reshape(shape + tail), rates.reshape(shape + tail), inside.reshape(shape)
 
 
-def _piece_terms(channels, current, tangent, piece_length, params: CostParams, model: CostModel):
-    """Hours and comfort of pieces (any leading shape) from what is sampled at their first points.
-
-    The speed through the water follows from the speed-loss model at the
-    heading the ship would hold at its calm-water speed; the current then
-    sets the speed over ground, the time and the heading the comfort model
-    sees. Returns ``(hours, comfort), (headway, z)``.
-    """
+def _water_speed_at(channels, current, tangent, params: CostParams, model: CostModel):
+    """The speed through the water of pieces: the speed-loss model at the heading held at the calm-water speed."""
     calm_heading = tangent
     if current is not None:
         _, calm_heading, _ = over_ground(params.speed, current, tangent)
-    water = water_speed(channels, calm_heading, params, model)
+    return water_speed(channels, calm_heading, params, model)
+
+
+def _piece_terms(channels, current, tangent, piece_length, params: CostParams, model: CostModel, water=None):
+    """Hours and comfort of pieces (any leading shape) from what is sampled at their first points.
+
+    The speed through the water (``water``, else :func:`_water_speed_at`)
+    follows from the speed-loss model at the heading the ship would hold at
+    its calm-water speed; the current then sets the speed over ground, the
+    time and the heading the comfort model sees. Returns ``(hours, comfort),
+    (headway, z)``.
+    """
+    if water is None:
+        water = _water_speed_at(channels, current, tangent, params, model)
     if current is not None:
         ground, heading, headway = over_ground(water, current, tangent)
     else:  # water speed is at least a tenth of the calm-water speed: always headway
@@ -344,21 +351,22 @@ def _price_pieces_in_turn(
     leg_axes = len(start_hours.shape)
     points = jnp.moveaxis(legs.piece_points, leg_axes, 0)  # (Q, L..., 2)
     tangents = jnp.moveaxis(legs.piece_tangents, leg_axes, 0)
-    hours, starts, sea, flow = _sail_pieces(points, tangents, start_hours, piece_length, params, field, model)
+    hours, starts, water, sea, flow = _sail_pieces(points, tangents, start_hours, piece_length, params, field, model)
     (channels, channel_rates, inside), (current, current_rates, inside_current) = sea, flow
     if model.layout.current is not None:
         inside = inside & inside_current
 
-    def terms(channels, current):
-        return _piece_terms(channels, current, tangents, piece_length, params, model)
-
     if with_rates:
+
+        def terms(channels, current):
+            return _piece_terms(channels, current, tangents, piece_length, params, model)
+
         (_, comfort), (hours_change, comfort_change), (headway, zs) = jax.jvp(
             terms, (channels, current), (channel_rates, current_rates), has_aux=True
         )
         hours_rate, comfort_rate = _chained_rates(hours_change, comfort_change)
-    else:
-        (_, comfort), (headway, zs) = terms(channels, current)
+    else:  # the scan's speeds through the water: the speed-loss model is not run again
+        (_, comfort), (headway, zs) = _piece_terms(channels, current, tangents, piece_length, params, model, water)
         hours_rate, comfort_rate = jnp.zeros_like(hours[0]), jnp.zeros_like(comfort[0])
     piece_inside, piece_headway = jnp.moveaxis(inside, 0, -1), jnp.moveaxis(headway, 0, -1)
     return LegCosts(
@@ -381,9 +389,10 @@ def _price_pieces_in_turn(
 def _sail_pieces(points, tangents, start_hours, piece_length, params: CostParams, field: Field, model: CostModel):
     """The clock over the pieces ``points``, ``tangents`` (``(Q, L..., 2)``, pieces first) of legs.
 
-    Returns ``(hours, starts)`` and the sea and current samples, each ``(Q,
-    L...)`` first, with their time rates and inside flags (the current's are
-    None without currents).
+    Returns ``(hours, starts, water)`` (``water``: the speeds through the
+    water) and the sea and current samples, each ``(Q, L...)`` first, with
+    their time rates and inside flags (the current's are None without
+    currents).
     """
     Q, current_layout = model.samples_per_leg, model.layout.current
 
@@ -393,8 +402,9 @@ def _sail_pieces(points, tangents, start_hours, piece_length, params: CostParams
         flow = (None, None, None)
         if current_layout is not None:
             flow = _sample_with_rates(field.current, current_layout, params, point, time)
-        (hours, _), _ = _piece_terms(sea[0], flow[0], tangent, piece_length, params, model)
-        return time + hours, (hours, time, sea, flow)
+        water = _water_speed_at(sea[0], flow[0], tangent, params, model)
+        (hours, _), _ = _piece_terms(sea[0], flow[0], tangent, piece_length, params, model, water)
+        return time + hours, (hours, time, water, sea, flow)
 
     _, sailed = jax.lax.scan(piece, start_hours, (points, tangents), unroll=min(Q, PIECES_UNROLLED))
     return sailed

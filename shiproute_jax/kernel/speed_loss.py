@@ -209,27 +209,49 @@ def direction_coefficient(theta_deg, bn, smooth: bool = True):
 _BLEND_TAN_LIMIT = 0.06  # beyond tan(3.4 deg): outside every blend window of +-SMOOTH_HALF_WIDTH_DEG
 
 
-def _blend_positions(cross, dot):
-    """Per sector bound, ``t = (theta - bound + 3 deg) / 6 deg`` (clipped to [0, 1] by the smoothstep), from the tangent."""
-    positions = []
-    for bound in SECTOR_BOUNDS_DEG:
-        cos_b, sin_b = math.cos(math.radians(bound)), math.sin(math.radians(bound))
-        across = cross * cos_b - dot * sin_b
-        along = dot * cos_b + cross * sin_b
-        ahead = along > 0
-        ratio = across / jnp.where(ahead, along, 1.0)
-        x = jnp.where(ahead, jnp.clip(ratio, -_BLEND_TAN_LIMIT, _BLEND_TAN_LIMIT), jnp.sign(across) * _BLEND_TAN_LIMIT)
-        x2 = x * x
-        angle = x * (1.0 + x2 * (-1.0 / 3.0 + x2 * (1.0 / 5.0 + x2 * (-1.0 / 7.0 + x2 / 9.0))))
-        positions.append((jnp.degrees(angle) + SMOOTH_HALF_WIDTH_DEG) / (2.0 * SMOOTH_HALF_WIDTH_DEG))
-    return positions
+# The windows of the three bounds (30, 60, 150 deg, +-3 deg) are disjoint, so
+# an encounter angle can lie in one at most: below 45 deg only the first's,
+# from 45 to 105 deg only the second's, beyond only the third's.
+_REGION_SPLITS_DEG = (45.0, 105.0)
+
+
+def _beyond(cross, dot, angle_deg: float):
+    """``theta > angle`` for ``theta = atan2(cross, dot)``, ``cross >= 0``: the sign of ``sin(theta - angle)``."""
+    return cross * math.cos(math.radians(angle_deg)) - dot * math.sin(math.radians(angle_deg)) > 0
+
+
+def _blend_window(cross, dot):
+    """The one blend ``theta`` can be in: ``(past_first, past_second, t)``, ``t = (theta - bound + 3 deg) / 6 deg``.
+
+    ``past_first``, ``past_second``: ``theta`` beyond 45 and 105 deg, which
+    pick the bound (30, 60 or 150 deg); ``t`` is clipped to [0, 1] by the
+    smoothstep, and the blend is exactly 0 or 1 outside the window.
+    """
+    past_first, past_second = (_beyond(cross, dot, split) for split in _REGION_SPLITS_DEG)
+    trig = [(math.cos(math.radians(b)), math.sin(math.radians(b))) for b in SECTOR_BOUNDS_DEG]
+    cos_b = _pick(past_first, past_second, *(c for c, _ in trig))
+    sin_b = _pick(past_first, past_second, *(s for _, s in trig))
+    across = cross * cos_b - dot * sin_b  # |v| sin(theta - bound)
+    along = dot * cos_b + cross * sin_b  # |v| cos(theta - bound): positive within 45 deg of the bound
+    ahead = along > 0
+    ratio = across / jnp.where(ahead, along, 1.0)
+    x = jnp.where(ahead, jnp.clip(ratio, -_BLEND_TAN_LIMIT, _BLEND_TAN_LIMIT), jnp.sign(across) * _BLEND_TAN_LIMIT)
+    x2 = x * x
+    angle = x * (1.0 + x2 * (-1.0 / 3.0 + x2 * (1.0 / 5.0 + x2 * (-1.0 / 7.0 + x2 / 9.0))))
+    return past_first, past_second, (jnp.degrees(angle) + SMOOTH_HALF_WIDTH_DEG) / (2.0 * SMOOTH_HALF_WIDTH_DEG)
+
+
+def _pick(past_first, past_second, first, second, third):
+    """Per sample, the value of the region ``theta`` is in (below 45, 45 to 105, beyond 105 deg)."""
+    return jnp.where(past_second, third, jnp.where(past_first, second, first))
 
 
 @jax.custom_jvp
 def _smooth_direction_from_components(cross, dot, bn):
     """``direction_coefficient(theta, bn, smooth=True)`` from ``|h x s|`` and ``h . s`` (``theta = atan2``), without it.
 
-    Each blend needs ``theta - bound`` only inside its window of +-3 deg: there
+    Only one blend can be between 0 and 1 (:func:`_blend_window`), and it
+    needs ``theta - bound`` only inside its window of +-3 deg: there
     ``tan(theta - bound) = (|x| cos b - d sin b) / (d cos b + |x| sin b)`` (no
     normalising), and ``atan`` of a number below 0.06 is its series to
     ``x^9`` (error below 1e-14). Outside the window the tangent is clamped, so
@@ -238,10 +260,10 @@ def _smooth_direction_from_components(cross, dot, bn):
     uses :func:`_smooth_direction_jvp`'s closed-form derivative.
     """
     sectors = _sector_values(bn)
-    value = sectors[0]
-    for i, t in enumerate(_blend_positions(cross, dot)):
-        value = value + (sectors[i + 1] - sectors[i]) * _smoothstep(t)
-    return value
+    past_first, past_second, t = _blend_window(cross, dot)
+    low = _pick(past_first, past_second, *sectors[:3])
+    high = _pick(past_first, past_second, *sectors[1:])
+    return low + (high - low) * _smoothstep(t)
 
 
 def _sector_slopes(bn):
@@ -257,12 +279,12 @@ def _sector_slopes(bn):
 
 @_smooth_direction_from_components.defjvp
 def _smooth_direction_jvp(primals, tangents):
-    """The blends' derivative in closed form: ``d theta = (d dx - x dd) / (x^2 + d^2)``, ``d t = d theta / 6 deg``.
+    """The blend's derivative in closed form: ``d theta = (d dx - x dd) / (x^2 + d^2)``, ``d t = d theta / 6 deg``.
 
-    Inside a blend window the series is the angle itself (slope 1); outside,
+    Inside the blend window the series is the angle itself (slope 1); outside,
     the clamped position gives a flat smoothstep. So the tangent needs no
     derivative of the series, the clamps or the divisions: one quotient for
-    the turn of the encounter angle, shared by the three blends.
+    the turn of the encounter angle.
     """
     cross, dot, bn = primals
     d_cross, d_dot, d_bn = tangents
@@ -270,13 +292,13 @@ def _smooth_direction_jvp(primals, tangents):
     size = cross * cross + dot * dot
     turn = jnp.where(size > 0, (dot * d_cross - cross * d_dot) / jnp.where(size > 0, size, 1.0), 0.0)
     turn = turn * (180.0 / math.pi) / (2.0 * SMOOTH_HALF_WIDTH_DEG)  # d t per unit change of the inputs
-    value, tangent = sectors[0], slopes[0] * d_bn
-    for i, t in enumerate(_blend_positions(cross, dot)):
-        u = jnp.clip(t, 0.0, 1.0)
-        blend, blend_slope = _smoothstep(t), 30.0 * u * u * (1.0 - u) * (1.0 - u)
-        step = sectors[i + 1] - sectors[i]
-        value = value + step * blend
-        tangent = tangent + (slopes[i + 1] - slopes[i]) * d_bn * blend + step * blend_slope * turn
+    past_first, past_second, t = _blend_window(cross, dot)
+    low, high = _pick(past_first, past_second, *sectors[:3]), _pick(past_first, past_second, *sectors[1:])
+    low_slope, high_slope = _pick(past_first, past_second, *slopes[:3]), _pick(past_first, past_second, *slopes[1:])
+    u = jnp.clip(t, 0.0, 1.0)
+    blend, blend_slope = _smoothstep(t), 30.0 * u * u * (1.0 - u) * (1.0 - u)
+    value = low + (high - low) * blend
+    tangent = (low_slope + (high_slope - low_slope) * blend) * d_bn + (high - low) * blend_slope * turn
     return value, tangent
 
 
@@ -306,18 +328,31 @@ def speed_coefficient(froude, block_coefficient, loading: str = "laden"):
     return jnp.maximum(below + weight * (above - below), 0.0)
 
 
-def form_coefficient(bn, displacement_m3, loading: str = "laden", hull: str = "general"):
+def form_coefficient(bn, displacement_m3, loading: str = "laden", hull: str = "general", bn_power=None):
     """Kwon's ship form coefficient ``C_Form(BN, displacement)``.
 
     ``hull="container"`` uses the container-ship row (published for normal
-    loading only) whatever ``loading`` is.
+    loading only) whatever ``loading`` is. ``bn_power``: ``BN^6.5`` if the
+    caller has it already.
     """
     _check(loading, hull)
     if hull == "container":
         linear, divisor = 0.7, 22.0
     else:
         linear, divisor = (0.7 if loading == "ballast" else 0.5), 2.7
-    return linear * bn + _safe_power(bn, 6.5) / (divisor * jnp.power(displacement_m3, 2.0 / 3.0))
+    bn_power = _safe_power(bn, 6.5) if bn_power is None else bn_power
+    return linear * bn + bn_power / (divisor * jnp.power(displacement_m3, 2.0 / 3.0))
+
+
+def _beaufort_and_power(squared):
+    """``BN = min(squared^(1/3), 12)`` and ``BN^6.5`` from one logarithm (``squared = (U / 0.836)^2``)."""
+    positive = squared > 0
+    log_squared = jnp.log(jnp.where(positive, squared, 1.0))
+    capped = log_squared >= 3.0 * math.log(BEAUFORT_MAX)
+    live = positive & ~capped
+    bn = jnp.where(capped, BEAUFORT_MAX, jnp.where(live, jnp.exp(log_squared / 3.0), 0.0))
+    power = jnp.where(capped, BEAUFORT_MAX**6.5, jnp.where(live, jnp.exp(log_squared * (6.5 / 3.0)), 0.0))
+    return bn, power
 
 
 def kwon_speed_change(
@@ -358,18 +393,17 @@ def kwon_speed_change(
     if has_wind:
         weather = wind_vector_ms
         # (U / 0.836)^(2/3) as (U^2 / 0.836^2)^(1/3): no square root to differentiate.
-        squared = _squared_norm(wind_vector_ms) / BEAUFORT_WIND_MS**2
-        bn = jnp.clip(_safe_power(squared, 1.0 / 3.0), 0.0, BEAUFORT_MAX)
+        bn, bn_power = _beaufort_and_power(_squared_norm(wind_vector_ms) / BEAUFORT_WIND_MS**2)
     else:
         weather = wave_vector_m
-        bn = beaufort_from_wave_height(_norm(wave_vector_m))
+        bn, bn_power = beaufort_from_wave_height(_norm(wave_vector_m)), None
     if smooth and not arctangent:
         cross, dot = _encounter_components(heading_unit, weather)
         c_beta = _smooth_direction_from_components(jnp.abs(cross), dot, bn)
     else:
         c_beta = direction_coefficient(encounter_angle(heading_unit, weather), bn, smooth=smooth)
     c_u = speed_coefficient(froude_number(speed_kn, length_m), block_coefficient, loading)
-    c_form = form_coefficient(bn, displacement_m3, loading, hull)
+    c_form = form_coefficient(bn, displacement_m3, loading, hull, bn_power)
     fraction = jnp.clip(c_beta * c_u * c_form / 100.0, 0.0, MAX_LOSS_FRACTION)  # dV / V
     return -speed_kn * fraction
 
