@@ -27,7 +27,9 @@ budgets: a beam study of ``--budget-alphas`` alphas (and with
 ``--budget-aegean`` a 3 alphas x 2 departures Aegean study) with per-problem
 budgets off, on with frozen lanes, and on with compaction (frozen lanes leave
 the batch), in this process after a warm-up of the whole batch's shape:
-proposals, wall, the batch size of each round, quality.
+proposals, wall, the batch size of each round, quality. ``--budget-rounds-factor
+F`` gives the beam study F times its rounds: a generous budget, in which
+problems converge early and compaction has work to drop.
 """
 
 from __future__ import annotations
@@ -296,7 +298,11 @@ def budgets_case(args):
 
     beam, L, speed, z = beam_constants()
     closed = lambda a: closed_form_beam(L, a, speed, z)[1]  # noqa: E731
-    cases = [("beam", beam, dict(alphas=spread_alphas(args.budget_alphas)))]
+    label = "beam"
+    if args.budget_rounds_factor > 1:  # a generous budget: problems converge early in it
+        beam = beam.replace(optimiser=beam.optimiser.replace(rounds=args.budget_rounds_factor * beam.optimiser.rounds))
+        label = f"beam, {args.budget_rounds_factor}x rounds ({beam.optimiser.rounds})"
+    cases = [(label, beam, dict(alphas=spread_alphas(args.budget_alphas)))]
     if args.budget_aegean:
         aegean = load_problem(demo_scenario_path())
         cases.append(("aegean", aegean, dict(alphas=[0.3, 0.6, 0.9], departure_hours=[0.0, 12.0])))
@@ -308,7 +314,7 @@ def budgets_case(args):
         # Compaction's smaller shapes compile inside its measured run: its wall pays for them.
         results = {mode: run_study(problem, **axes, seed=0, **options) for mode, options in modes.items()}
         work = {mode: sum(e.proposals for e in s.entries) for mode, s in results.items()}
-        if name == "beam":
+        if name.startswith("beam"):
             quality = {m: max(e.cost["S"] / closed(e.alpha) - 1 for e in s.entries) for m, s in results.items()}
             shown = {m: f"worst S/S* - 1 {q:.1e}" for m, q in quality.items()}
         else:
@@ -366,6 +372,7 @@ def main(argv=None):
     )
     parser.add_argument("--aegean-shard", default="0/1", help="solos: K/M runs every M-th solo from the K-th")
     parser.add_argument("--budget-aegean", action="store_true", help="budgets: also a 3 x 2 Aegean study")
+    parser.add_argument("--budget-rounds-factor", type=int, default=1, help="budgets: the beam study's rounds x this")
     args = parser.parse_args(argv)
     args.aegean_shard = tuple(int(v) for v in args.aegean_shard.split("/"))
     args.sizes = sorted(int(s) for s in (args.sizes or ("16" if args.quick else "16,64,256,1024")).split(","))
