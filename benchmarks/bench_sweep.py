@@ -234,9 +234,9 @@ def aegean_case(args):
         _keep(args, "aegean_solos.json" if shards == 1 else f"aegean_solos_{shard}of{shards}.json", found["solos"])
     if args.keep:
         found.setdefault("study", _kept(args.keep / "aegean_study.json"))
-        shards = [_kept(path) for path in sorted(args.keep.glob("aegean_solos*.json"))]
-        solos = sorted((s for kept in shards for s in kept["solos"]), key=lambda s: s["index"])
-        found["solos"] = dict(rounds=shards[0]["rounds"], solos=solos) if shards else None
+        parts = [_kept(path) for path in sorted(args.keep.glob("aegean_solos*.json"))]
+        solos = sorted((s for kept in parts for s in kept["solos"]), key=lambda s: s["index"])
+        found["solos"] = dict(rounds=parts[0]["rounds"], solos=solos) if parts else None
     wanted = len(aegean_axes(args)[2])
     if found["study"] is None or found["solos"] is None or len(found["solos"]["solos"]) < wanted:
         return f"Aegean {args.aegean_part} kept in {args.keep}; the table needs the study and all {wanted} solos."

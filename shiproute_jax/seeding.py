@@ -111,12 +111,11 @@ def corridor_seeds(problem, count: int, alphas=None, departures=None) -> list[Se
     search = _lattice_searcher(problem, lattice, source, target)
     penalty = np.zeros(lattice.points.shape[0], np.float32)
     width = max(3.0 * lattice.cell_nm, 0.03 * problem.straight_length_nm)
-    bases = [
+    bases = [  # every alpha at the first departure, then at the next
         (float(a), float(d))
-        for a in ([problem.alpha] if alphas is None else alphas)
         for d in ([problem.departure_offset_hours] if departures is None else departures)
+        for a in ([problem.alpha] if alphas is None else alphas)
     ]
-    bases = bases[::2] + bases[1::2]  # both alphas at the first departure, then at the next
     ladders = [search_alphas(a) for a, _ in bases]
     seeds, paths = [], []
     for attempt in range(count):
