@@ -43,16 +43,8 @@ class Seed:
         self.name, self.polyline, self.origin = name, np.asarray(polyline, dtype=np.float64), origin
 
 
-def initial_routes(problem, timings: dict | None = None, alphas=None, departures=None) -> list[Seed]:
-    """The initial routes of ``problem`` (each at least two points, start and end exact).
-
-    ``alphas``, ``departures`` (a study's axes; departures as offsets on the
-    field's time axis, like ``problem.departure_offset_hours``): the
-    corridors are searched in turn at the lowest and highest of each instead
-    of the problem's own, so that both ends of the trade-off and of the
-    departure window get their own corridors (at alpha 0.3 and 0.9 on the
-    demo they go different ways through the islands).
-    """
+def initial_routes(problem, timings: dict | None = None) -> list[Seed]:
+    """The initial routes of ``problem`` (each at least two points, start and end exact)."""
     if problem.families:
         return [Seed(name, line, "given") for name, line in problem.families]
     if not problem.obstacles:
@@ -60,10 +52,7 @@ def initial_routes(problem, timings: dict | None = None, alphas=None, departures
         return [direct] + bow_seeds(problem, direct)
     timings = {} if timings is None else timings
     t0 = time.perf_counter()
-    ends = [
-        _axis_ends(axis, own) for axis, own in ((alphas, problem.alpha), (departures, problem.departure_offset_hours))
-    ]
-    seeds = corridor_seeds(problem, problem.optimiser.corridors, *ends)
+    seeds = corridor_seeds(problem, problem.optimiser.corridors)
     timings["corridors"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     seeds += family_seeds(problem, problem.optimiser.bypass_families)
@@ -76,12 +65,55 @@ def initial_routes(problem, timings: dict | None = None, alphas=None, departures
     return _within_capacity(problem, seeds)
 
 
-def _axis_ends(axis, own):
-    """The lowest and highest of a study's axis (one value if they agree); None without one, or at the problem's own."""
-    if axis is None:
-        return None
-    ends = sorted({float(min(axis)), float(max(axis))})
-    return None if ends == [float(own)] else ends
+def study_initial_routes(problem, pairs, progress: bool = False) -> list[list[Seed]]:
+    """Per ``(alpha, departure offset)`` pair of a study, its initial routes: as many for every pair.
+
+    Each pair is seeded as ``solve`` seeds that problem alone: with obstacles,
+    the corridors of a lattice search at its own alpha and departure (the
+    lattice is built once for all), then the bypass families, which do not
+    depend on either and are shared. The best corridors of one end of an axis
+    are not those of the other, nor of the middle, where the weather may open
+    another channel (seen on the demo's 8 x 16 study: up to 6 % above a solve
+    of the problem alone while the study searched only the axes' corners). A
+    pair that finds fewer corridors than the most repeats its own (or, with
+    none, the families), so that the batch has one shape. Without obstacles,
+    or with given families, every pair gets the problem's own routes.
+    ``departure offset`` is on the field's time axis, like
+    ``problem.departure_offset_hours``.
+    """
+    if problem.families or not problem.obstacles:
+        shared = initial_routes(problem)
+        return [list(shared) for _ in pairs]
+    search = CorridorSearch(problem)
+    families = family_seeds(problem, problem.optimiser.bypass_families)
+    families = [seed for seed in families if _inside_field(problem, seed.polyline)]
+    own, shared = [], []
+    for alpha, departure in _pair_bar(pairs, progress):
+        corridors = search.corridors(problem.optimiser.corridors, float(alpha), float(departure))
+        corridors = [seed for seed in corridors if _inside_field(problem, seed.polyline)]
+        fitting = _within_capacity(problem, corridors + families)  # as alone: an error only if none fits
+        own.append([seed for seed in fitting if seed.origin == "corridor"])
+        shared = [seed for seed in fitting if seed.origin == "family"]  # the same for every pair
+    families = shared
+    width = max(len(corridors) for corridors in own)
+    if width == 0 and not families:
+        raise InfeasibleProblemError(_no_route_message(problem))
+    return [_cycled(corridors or families, width) + families for corridors in own]
+
+
+def _cycled(seeds: list[Seed], width: int) -> list[Seed]:
+    """``seeds`` repeated in turn to ``width`` of them (the repeats anneal on other random streams)."""
+    return [seeds[i % len(seeds)] for i in range(width)] if seeds else []
+
+
+def _pair_bar(pairs, progress: bool):
+    if not progress or len(pairs) < 2:
+        return pairs
+    import sys
+
+    from tqdm.auto import tqdm
+
+    return tqdm(pairs, desc="corridors", unit="problem", file=sys.stderr, leave=False)
 
 
 def _within_capacity(problem, seeds: list[Seed]) -> list[Seed]:
@@ -91,55 +123,65 @@ def _within_capacity(problem, seeds: list[Seed]) -> list[Seed]:
     return [seeds[i] for i in routes_within_capacity(problem, [seed.polyline for seed in seeds])]
 
 
-def corridor_seeds(problem, count: int, alphas=None, departures=None) -> list[Seed]:
-    """Up to ``count`` diverse corridors of the lattice search, cheapest first.
-
-    ``alphas``, ``departures``: the cost weights and departure offsets to
-    search at, each pair in turn (default: the problem's); each corridor's
-    name then says which.
-    """
+def corridor_seeds(problem, count: int) -> list[Seed]:
+    """Up to ``count`` diverse corridors of the lattice search at the problem's alpha and departure, cheapest first."""
     if count <= 0:
         return []
-    max_leg = 2.0 * problem.spacing
-    lattice = build_lattice(
-        problem, problem.land, max_leg, cell_nm=problem.optimiser.lattice_nm or None, min_leg_nm=0.5 * problem.spacing
-    )
-    source = connect(lattice, problem.start, problem, max_leg)
-    target = connect(lattice, problem.end, problem, max_leg)
-    if source < 0 or target < 0 or source == target:
-        return []
-    search = _lattice_searcher(problem, lattice, source, target)
-    penalty = np.zeros(lattice.points.shape[0], np.float32)
-    width = max(3.0 * lattice.cell_nm, 0.03 * problem.straight_length_nm)
-    bases = [  # every alpha at the first departure, then at the next
-        (float(a), float(d))
-        for d in ([problem.departure_offset_hours] if departures is None else departures)
-        for a in ([problem.alpha] if alphas is None else alphas)
-    ]
-    ladders = [search_alphas(a) for a, _ in bases]
-    seeds, paths = [], []
-    for attempt in range(count):
-        base, weights, parent = bases[attempt % len(bases)], ladders[attempt % len(bases)], None
-        while weights and parent is None:
-            parent = search(weights[0], base[1], penalty)
-            if parent is None:
-                del weights[0]  # the end is unreachable in the forecast's time: weigh time more
-        if parent is None:
-            break
-        nodes = path_to(parent, target)
-        near = _near_nodes(lattice.points, lattice.points[nodes], width, problem)
-        if paths and any(np.mean(near[p]) > 0.8 for p in paths):
-            penalty[near] += CORRIDOR_PENALTY  # the same corridor again: push harder
-            continue
-        paths.append(nodes)
-        penalty[near] += CORRIDOR_PENALTY
-        polyline = np.vstack([problem.start, lattice.points[nodes], problem.end])
-        polyline = merge_short_legs(
-            polyline, problem.spacing, problem.geometry_object, obstacle_index(problem.obstacles)
+    return CorridorSearch(problem).corridors(count, problem.alpha, problem.departure_offset_hours)
+
+
+class CorridorSearch:
+    """The open-water lattice of ``problem`` and its time-dependent search, built once for many weightings."""
+
+    def __init__(self, problem):
+        self.problem = problem
+        max_leg = 2.0 * problem.spacing
+        lattice = build_lattice(
+            problem,
+            problem.land,
+            max_leg,
+            cell_nm=problem.optimiser.lattice_nm or None,
+            min_leg_nm=0.5 * problem.spacing,
         )
-        name = f"corridor {len(seeds) + 1}{_label(problem, alphas, departures, base)}"
-        seeds.append(Seed(name, polyline, "corridor"))
-    return seeds
+        source = connect(lattice, problem.start, problem, max_leg)
+        self.target = connect(lattice, problem.end, problem, max_leg)
+        self.lattice = lattice
+        usable = source >= 0 and self.target >= 0 and source != self.target
+        self.search = _lattice_searcher(problem, lattice, source, self.target) if usable else None
+        self.width = max(3.0 * lattice.cell_nm, 0.03 * problem.straight_length_nm)
+
+    def corridors(self, count: int, alpha: float, departure: float) -> list[Seed]:
+        """Up to ``count`` diverse corridors at cost weight ``alpha`` and ``departure`` (offset on the field's time axis).
+
+        Each further corridor comes from the same search with a mild penalty on
+        the nodes near those found so far.
+        """
+        problem, lattice = self.problem, self.lattice
+        if count <= 0 or self.search is None:
+            return []
+        penalty = np.zeros(lattice.points.shape[0], np.float32)
+        weights, seeds, paths = search_alphas(alpha), [], []
+        for _ in range(count):
+            parent = None
+            while weights and parent is None:
+                parent = self.search(weights[0], float(departure), penalty)
+                if parent is None:
+                    del weights[0]  # the end is unreachable in the forecast's time: weigh time more
+            if parent is None:
+                break
+            nodes = path_to(parent, self.target)
+            near = _near_nodes(lattice.points, lattice.points[nodes], self.width, problem)
+            if paths and any(np.mean(near[p]) > 0.8 for p in paths):
+                penalty[near] += CORRIDOR_PENALTY  # the same corridor again: push harder
+                continue
+            paths.append(nodes)
+            penalty[near] += CORRIDOR_PENALTY
+            polyline = np.vstack([problem.start, lattice.points[nodes], problem.end])
+            polyline = merge_short_legs(
+                polyline, problem.spacing, problem.geometry_object, obstacle_index(problem.obstacles)
+            )
+            seeds.append(Seed(f"corridor {len(seeds) + 1}", polyline, "corridor"))
+        return seeds
 
 
 def _lattice_searcher(problem, lattice, source: int, target: int):
@@ -168,14 +210,6 @@ def _lattice_searcher(problem, lattice, source: int, target: int):
         return np.asarray(labels.parent) if np.isfinite(float(labels.cost[target])) else None
 
     return search
-
-
-def _label(problem, alphas, departures, base) -> str:
-    """What a corridor's name adds when a study chose its weight and departure: "" for the problem's own."""
-    parts = ([] if alphas is None else [f"alpha {base[0]:g}"]) + (
-        [] if departures is None else [f"departure {base[1] - problem.departure_offset_hours:+g} h"]
-    )
-    return f" ({', '.join(parts)})" if parts else ""
 
 
 SEARCH_ALPHA_STEPS = 2  # weights halfway to time alone before time alone

@@ -304,11 +304,11 @@ def check_endpoints(problem: Problem) -> None:
         )
 
 
-def default_families(problem: Problem, alphas=None, departures=None) -> list[tuple[str, np.ndarray]]:
-    """Named initial polylines (see ``seeding.initial_routes``; ``alphas``, ``departures``: a study's axes)."""
+def default_families(problem: Problem) -> list[tuple[str, np.ndarray]]:
+    """Named initial polylines (see ``seeding.initial_routes``)."""
     from .seeding import initial_routes
 
-    return [(seed.name, seed.polyline) for seed in initial_routes(problem, alphas=alphas, departures=departures)]
+    return [(seed.name, seed.polyline) for seed in initial_routes(problem)]
 
 
 def working_capacity(problem: Problem, counts) -> int:
@@ -334,6 +334,7 @@ class Batch:
 
     Problems are ordered route-major:
     ``p = ((route * len(alphas) + a) * len(departures) + d) * len(weightings) + w``.
+    ``initial[r][c]`` is route ``r``'s polyline for combination ``c``.
     """
 
     combos: list  # per problem: (route index, alpha, departure offset, weighting index)
@@ -341,7 +342,7 @@ class Batch:
     points: np.ndarray  # (P, n, 2)
     counts: np.ndarray  # (P,)
     ids: np.ndarray  # (P,) stream ids
-    initial: list  # the unpadded initial routes
+    initial: list  # per route, its unpadded polyline for each (alpha, departure, weighting) combination
 
     @property
     def size(self) -> int:
@@ -354,16 +355,21 @@ def build_batch(
     """Enumerate the problems and lay out their routes and cost parameters.
 
     ``combos`` (optional) lists ``(alpha, departure, weighting index)``
-    triples to use instead of the product of the three axes.
+    triples to use instead of the product of the three axes. Each entry of
+    ``initial`` is one polyline for every combination, or a list of one per
+    combination (a study seeding each problem as it would be alone).
     """
     departures = [problem.departure_offset_hours] if departures is None else list(departures)
     weightings = [problem.weights()] if member_weights is None else [np.asarray(w, np.float64) for w in member_weights]
     if combos is None:
         combos = [(a, d, w) for a in alphas for d in departures for w in range(len(weightings))]
+    per_combo = [list(route) if isinstance(route, list) else [route] * len(combos) for route in initial]
+    if any(len(routes) != len(combos) for routes in per_combo):
+        raise ValueError(f"build_batch: every per-combination route list needs {len(combos)} polylines")
     combos = [(r, float(a), float(d), w) for r in range(len(initial)) for a, d, w in combos]
     P = len(combos)
-    capacity = working_capacity(problem, [p.shape[0] for p in initial])
-    padded = [pad_route(p, capacity) for p in initial]
+    capacity = working_capacity(problem, [p.shape[0] for routes in per_combo for p in routes])
+    padded = [pad_route(p, capacity) for routes in per_combo for p in routes]  # route-major, as the problems
     params = CostParams(
         alpha=np.array([a for _, a, _, _ in combos], np.float32),
         speed=np.full((P,), problem.speed, np.float32),
@@ -379,10 +385,10 @@ def build_batch(
     return Batch(
         combos=combos,
         params=params,
-        points=np.stack([padded[r][0] for r, *_ in combos]),
-        counts=np.array([padded[r][1] for r, *_ in combos], dtype=np.int32),
+        points=np.stack([route for route, _ in padded]),
+        counts=np.array([count for _, count in padded], dtype=np.int32),
         ids=np.arange(P) if problem_ids is None else np.asarray(problem_ids),
-        initial=list(initial),
+        initial=per_combo,
     )
 
 
@@ -730,7 +736,8 @@ def run_batch(
 ) -> BatchOutcome:
     """Anneal every (initial route, alpha, departure, member weighting) combination in one compiled batch.
 
-    ``initial`` holds unpadded ``(n, 2)`` polylines at waypoint spacing;
+    ``initial`` holds unpadded ``(n, 2)`` polylines at waypoint spacing
+    (or, per route, a list of one per combination: :func:`build_batch`);
     ``member_weights`` (ensemble problems only) lists ``(M,)`` weightings of
     the members, one batch entry each; ``combos`` may list the
     ``(alpha, departure, weighting index)`` triples instead of their full
@@ -817,10 +824,12 @@ def _polish_finals(batch: Batch, runtime: Runtime, context: Context, opt, points
 def _candidates(batch: Batch, points, counts, n_finals: int) -> list:
     """Per problem, its final routes as float64 with the exact start and end."""
     P, candidates = batch.size, []
+    per_route = P // len(batch.initial)
     for p, (r, *_) in enumerate(batch.combos):
+        start = batch.initial[r][p % per_route]
         routes = [points[c * P + p, : int(counts[c * P + p])].astype(np.float64) for c in range(n_finals)]
         for route in routes:
-            route[0], route[-1] = batch.initial[r][0], batch.initial[r][-1]  # start and end exact
+            route[0], route[-1] = start[0], start[-1]  # start and end exact
         candidates.append(routes)
     return candidates
 

@@ -22,12 +22,11 @@ import numpy as np
 
 from .errors import InfeasibleProblemError, ShiprouteError
 from .problem import Problem
-from .seeding import densify_polyline
+from .seeding import densify_polyline, study_initial_routes
 from .solver import (
     FINISH_CANDIDATES,
     best_exact,
     check_endpoints,
-    default_families,
     evaluate_exact,
     preference,
     run_batch,
@@ -217,7 +216,11 @@ def _single_members(problem: Problem, members: list) -> Problem:
 
 @dataclass
 class _Setup:
-    """What every chunk of a study shares."""
+    """What every chunk of a study shares.
+
+    ``families[r][c]`` and ``initial[r][c]``: the name and the polyline (at
+    waypoint spacing) of initial route ``r`` of combination ``c``.
+    """
 
     problem: Problem
     axes: StudyAxes
@@ -237,24 +240,26 @@ def _study(
     check_endpoints(problem)
     base = problem.departure_offset_hours
     departures = [base + h for h in axes.departure_hours] if axes.departure_hours is not None else [base]
-    families = default_families(problem, axes.alphas, None if axes.departure_hours is None else departures)
-    setup = _Setup(
-        problem,
-        axes,
-        families,
-        [densify_polyline(problem, poly) for _, poly in families],
-        None if axes.members is None else [np.eye(problem.members)[m] for m in axes.members],
-        problem.optimiser.seed if seed is None else int(seed),
-        *stopping,
-        finish,
-    )
+    weightings = None if axes.members is None else [np.eye(problem.members)[m] for m in axes.members]
     combos = [
         (a, d, w)
         for a in axes.alphas or [problem.alpha]
         for d in departures
-        for w in range(1 if setup.weightings is None else len(setup.weightings))
+        for w in range(1 if weightings is None else len(weightings))
     ]
-    size = chunk_size(problem, setup.initial, len(combos), memory_limit)
+    names, initial = _seeded(problem, combos, progress)
+    setup = _Setup(
+        problem,
+        axes,
+        names,
+        initial,
+        weightings,
+        problem.optimiser.seed if seed is None else int(seed),
+        *stopping,
+        finish,
+    )
+    longest = [max(routes, key=len) for routes in initial]
+    size = chunk_size(problem, longest, len(combos), memory_limit)
     starts = list(range(0, len(combos), size))
     entries, evaluations, diagnostics = [], 0, None
     for start in _chunk_bar(starts, progress):
@@ -267,6 +272,20 @@ def _study(
         setup, entries, combos, (len(combos) // (len(departures) * members), len(departures), members)
     )
     return Study(entries, time.perf_counter() - wall, evaluations, diagnostics, axes, chunks=len(starts))
+
+
+def _seeded(problem: Problem, combos: list, progress: bool) -> tuple[list, list]:
+    """Per initial route, its name and polyline for each combination (``seeding.study_initial_routes``)."""
+    pairs = list(dict.fromkeys((a, d) for a, d, _ in combos))
+    seeds = dict(zip(pairs, study_initial_routes(problem, pairs, progress)))
+    dense = {}  # by seed object: a seed shared by several combinations is split once
+    per_combo = [seeds[a, d] for a, d, _ in combos]
+    names = [[row[r].name for row in per_combo] for r in range(len(per_combo[0]))]
+    initial = [
+        [dense.setdefault(id(row[r]), densify_polyline(problem, row[r].polyline)) for row in per_combo]
+        for r in range(len(per_combo[0]))
+    ]
+    return names, initial
 
 
 def _run_chunk(setup: _Setup, combos: list, start: int, size: int, progress: bool):
@@ -282,7 +301,7 @@ def _run_chunk(setup: _Setup, combos: list, start: int, size: int, progress: boo
     # Each problem stops drawing work once it has converged (solver.PhasePlan).
     outcome = run_batch(
         setup.problem,
-        setup.initial,
+        [[routes[i] for i in indices] for routes in setup.initial],
         None,
         seed=setup.seed,
         progress=progress,
@@ -292,7 +311,7 @@ def _run_chunk(setup: _Setup, combos: list, start: int, size: int, progress: boo
         combos=chunk,
         problem_ids=ids,
     )
-    return [_entry(setup, outcome, j, size, combo) for j, combo in enumerate(real)], outcome
+    return [_entry(setup, outcome, j, size, combo, start + j) for j, combo in enumerate(real)], outcome
 
 
 STUDY_FINISH_CANDIDATES = FINISH_CANDIDATES + 1  # per problem, as many polished against the exact coast as solve
@@ -367,7 +386,7 @@ def _chunk_bar(starts: list, progress: bool):
     return tqdm(starts, desc="study", unit="chunk", file=sys.stderr, leave=False)
 
 
-def _entry(setup: _Setup, outcome, index: int, n_combos: int, combo) -> StudyEntry:
+def _entry(setup: _Setup, outcome, index: int, n_combos: int, combo, index_in_study: int) -> StudyEntry:
     """The best family's exact route for combination ``index`` of the batch (problems are route-major)."""
     alpha, departure, w = combo
     problem, axes, families = setup.problem, setup.axes, setup.families
@@ -376,7 +395,7 @@ def _entry(setup: _Setup, outcome, index: int, n_combos: int, combo) -> StudyEnt
     pool = []  # per family: its annealed best, then its initial route
     for r in range(len(families)):
         pool.append(best_exact(problem, outcome.candidates[r * n_combos + index], **options))
-        pool.append(evaluate_exact(problem, setup.initial[r], **options))
+        pool.append(evaluate_exact(problem, setup.initial[r][index_in_study], **options))
     if setup.finish and problem.obstacles:
         # As solve finishes its seeds: the best few of both polished against
         # the exact coast (the kernel's land test is conservative near a coast;
@@ -386,7 +405,7 @@ def _entry(setup: _Setup, outcome, index: int, n_combos: int, combo) -> StudyEnt
         pool = tighten_best(problem, pool, count=STUDY_FINISH_CANDIDATES, **options)
     best = min(range(len(pool)), key=lambda i: preference(pool[i]))
     r = best // 2
-    p, cost, name = r * n_combos + index, pool[best], families[r][0]
+    p, cost, name = r * n_combos + index, pool[best], families[r][index_in_study]
     return StudyEntry(
         alpha,
         departure,

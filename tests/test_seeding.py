@@ -71,33 +71,34 @@ def test_corridors_are_found_when_the_cheapest_labels_arrive_too_late_to_go_on(m
     assert seeding.corridor_seeds(problem, 2) == []  # the problem's own weight alone finds none
 
 
-def test_a_study_searches_its_corridors_at_both_ends_of_its_alpha_axis():
+def _polylines(seeds):
+    return [seed.polyline for seed in seeds]
+
+
+def test_a_study_seeds_each_problem_with_the_corridors_it_would_get_alone():
     problem = _short_forecast_problem(0.5, 130.0)
-    seeds = seeding.initial_routes(problem, alphas=[0.05, 0.5, 1.0])
-    names = [seed.name for seed in seeds if seed.origin == "corridor"]
-    assert names and all(name.endswith(("(alpha 0.05)", "(alpha 1)")) for name in names)
-    assert names[0].endswith("(alpha 0.05)")  # the lowest first, then the highest, in turn
-    assert [s.name for s in seeding.initial_routes(problem, alphas=[0.5])] == [
-        s.name for s in seeding.initial_routes(problem)
-    ]  # one alpha, the problem's own: the problem's own search, names unchanged
+    pairs = [(0.05, 0.0), (0.5, 0.0), (1.0, 10.0)]
+    seeded = seeding.study_initial_routes(problem, pairs)
+    families = seeding.family_seeds(problem, problem.optimiser.bypass_families)
+    assert families and len({len(routes) for routes in seeded}) == 1  # one batch shape
+    for (alpha, departure), routes in zip(pairs, seeded):
+        alone = seeding.initial_routes(problem.replace(alpha=alpha, departure_offset_hours=departure))
+        assert [seed.name for seed in routes] == [seed.name for seed in alone]
+        for mine, own in zip(_polylines(routes), _polylines(alone)):
+            np.testing.assert_array_equal(mine, own)
+    corridors = [[s.polyline for s in routes if s.origin == "corridor"] for routes in seeded]
+    assert any(not np.array_equal(a, b) for a, b in zip(corridors[0], corridors[1]))  # the weight matters here
 
 
-def test_a_study_of_one_other_alpha_searches_at_that_alpha_not_the_problems():
-    problem = _short_forecast_problem(0.5, 130.0)
-    seeds = [s for s in seeding.initial_routes(problem, alphas=[0.05]) if s.origin == "corridor"]
-    alone = [s for s in seeding.initial_routes(problem.replace(alpha=0.05)) if s.origin == "corridor"]
-    assert seeds and all(seed.name.endswith("(alpha 0.05)") for seed in seeds)
-    assert len(seeds) == len(alone)
-    for seed, own in zip(seeds, alone):
-        np.testing.assert_array_equal(seed.polyline, own.polyline)
-    at_half = [s for s in seeding.initial_routes(problem) if s.origin == "corridor"]
-    assert any(not np.array_equal(a.polyline, b.polyline) for a, b in zip(alone, at_half))  # the weight matters here
-
-
-def test_a_study_over_departures_searches_at_the_first_and_the_last():
-    problem = _short_forecast_problem(0.5, 130.0)
-    problem = problem.replace(optimiser=problem.optimiser.replace(corridors=4))
-    seeds = seeding.initial_routes(problem, alphas=[0.05, 1.0], departures=[0.0, 10.0])
-    names = [seed.name for seed in seeds if seed.origin == "corridor"]
-    assert names[0].endswith("(alpha 0.05, departure +0 h)") and names[1].endswith("(alpha 1, departure +0 h)")
-    assert any(name.endswith("departure +10 h)") for name in names)
+def test_a_study_problem_with_fewer_corridors_repeats_its_own_or_the_families(monkeypatch):
+    # A 16 h forecast: at alpha 0.05 with its own weight alone the search finds
+    # no corridor (the cheapest labels arrive too late), at 1 (time alone) it does.
+    problem = _short_forecast_problem(0.5, 16.0)
+    monkeypatch.setattr(seeding, "search_alphas", lambda alpha: [alpha])
+    none, some = seeding.study_initial_routes(problem, [(0.05, 0.0), (1.0, 0.0)])
+    families = seeding.family_seeds(problem, problem.optimiser.bypass_families)
+    found = [seed for seed in some if seed.origin == "corridor"]
+    assert found and len(none) == len(some) == len(found) + len(families)
+    assert [seed.origin for seed in none] == ["family"] * len(none)  # no corridor: the families stand in
+    for stand_in, family in zip(none, families * len(none)):
+        np.testing.assert_array_equal(stand_in.polyline, family.polyline)

@@ -220,5 +220,5 @@ def test_a_study_of_the_demo_at_one_alpha_finishes_as_well_as_solve():
     problem = load_problem(demo_scenario_path())
     alone = solve(problem.replace(alpha=0.3), seed=0)
     (entry,) = run_study(problem, alphas=[0.3], seed=0).entries
-    assert entry.feasible and entry.family.startswith("corridor") and "(alpha 0.3)" in entry.family
+    assert entry.feasible and entry.family.startswith("corridor")
     assert entry.cost["S"] <= alone.cost["S"] * (1 + 1e-3)
