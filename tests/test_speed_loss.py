@@ -284,6 +284,20 @@ def test_the_arctangent_free_form_is_the_same_function(has_wind):
         _, d_atan = jax.jvp(lambda w, h: loss(w, h, True), args, rates)
         _, d_free = jax.jvp(lambda w, h: loss(w, h, False), args, rates)
         assert np.max(np.abs(np.asarray(d_atan - d_free))) < 1e-9 and float(jnp.max(jnp.abs(d_atan))) > 0.1
+        # The blend window computed once and passed in (the kernel's time rates reuse its scan's): the same
+        # values and forward-mode derivatives, the window itself held fixed.
+        model = sl.KwonSpeedLoss(has_wind=has_wind)
+        window = model.window(args[0] if not has_wind else jnp.concatenate([0 * args[0], args[0]], -1), args[1])
+
+        def given(w, h):
+            wind, waves = (w, jnp.zeros_like(w)) if has_wind else (None, w)
+            return sl.kwon_speed_change(
+                14.0, wind, waves, h, 180.0, 0.7, 3e4, has_wind=has_wind, arctangent=False, window=window
+            )
+
+        value, d_given = jax.jvp(given, args, rates)
+        assert np.max(np.abs(np.asarray(value - without))) < 1e-12
+        assert np.max(np.abs(np.asarray(d_given - d_free))) < 1e-12
 
 
 def test_gradients_finite_with_smooth_sectors():

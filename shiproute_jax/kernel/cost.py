@@ -241,17 +241,33 @@ def price_pieces(
     )
 
 
-def water_speed(channels, heading, params: CostParams, model: CostModel):
-    """``u_k = max(u + F, 0.1 u)``: the speed through the water (kn) with the model's speed loss ``F``."""
+def water_speed(channels, heading, params: CostParams, model: CostModel, window=None):
+    """``u_k = max(u + F, 0.1 u)``: the speed through the water (kn) with the model's speed loss ``F``.
+
+    ``window``: the speed-loss model's blend window at these samples, if known (:func:`loss_window`).
+    """
     speed = jnp.broadcast_to(params.speed, channels.shape[:-1] if model.layout.members == 1 else channels.shape[:-2])
     if model.speed_loss is None:
         return speed
-    if model.layout.members > 1:
-        # One timetable for all members: the ship slows for the members' expected sea.
-        channels = jnp.einsum("...mc,m->...c", channels, params.member_weights)
     # The arctangent-free form: cheaper to evaluate, and to differentiate by its closed-form rule.
-    change = model.speed_loss.speed_change(params.speed, channels, heading, params.ship, arctangent=False)
+    change = model.speed_loss.speed_change(
+        params.speed, _loss_channels(channels, params, model), heading, params.ship, arctangent=False, window=window
+    )
     return jnp.maximum(params.speed + change, 0.1 * params.speed)
+
+
+def _loss_channels(channels, params: CostParams, model: CostModel):
+    """The sea the speed-loss model sees: one timetable for all members, so the members' expected sea."""
+    if model.layout.members > 1:
+        return jnp.einsum("...mc,m->...c", channels, params.member_weights)
+    return channels
+
+
+def loss_window(channels, heading, params: CostParams, model: CostModel):
+    """The speed-loss model's blend window at these samples (None without one): see ``KwonSpeedLoss.window``."""
+    if model.speed_loss is None:
+        return None
+    return model.speed_loss.window(_loss_channels(channels, params, model), heading)
 
 
 def over_ground(water, current, tangent):
@@ -296,25 +312,33 @@ def _sample_with_rates(field: Field, layout: FieldLayout, params: CostParams, po
     return values.reshape(shape + tail), rates.reshape(shape + tail), inside.reshape(shape)
 
 
-def _water_speed_at(channels, current, tangent, params: CostParams, model: CostModel):
-    """The speed through the water of pieces: the speed-loss model at the heading held at the calm-water speed."""
+def _water_speed_at(channels, current, tangent, params: CostParams, model: CostModel, window=None):
+    """The speed through the water of pieces, and the speed-loss model's blend window there.
+
+    The model is evaluated at the heading held at the calm-water speed;
+    ``window`` (its blend window, if known) is returned as given, else computed.
+    """
     calm_heading = tangent
     if current is not None:
         _, calm_heading, _ = over_ground(params.speed, current, tangent)
-    return water_speed(channels, calm_heading, params, model)
+    if window is None:
+        window = loss_window(channels, calm_heading, params, model)
+    return water_speed(channels, calm_heading, params, model, window), window
 
 
-def _piece_terms(channels, current, tangent, piece_length, params: CostParams, model: CostModel, water=None):
+def _piece_terms(
+    channels, current, tangent, piece_length, params: CostParams, model: CostModel, water=None, window=None
+):
     """Hours and comfort of pieces (any leading shape) from what is sampled at their first points.
 
-    The speed through the water (``water``, else :func:`_water_speed_at`)
-    follows from the speed-loss model at the heading the ship would hold at
-    its calm-water speed; the current then sets the speed over ground, the
-    time and the heading the comfort model sees. Returns ``(hours, comfort),
-    (headway, z)``.
+    The speed through the water (``water``, else :func:`_water_speed_at`
+    with ``window``) follows from the speed-loss model at the heading the ship
+    would hold at its calm-water speed; the current then sets the speed over
+    ground, the time and the heading the comfort model sees. Returns
+    ``(hours, comfort), (headway, z)``.
     """
     if water is None:
-        water = _water_speed_at(channels, current, tangent, params, model)
+        water, _ = _water_speed_at(channels, current, tangent, params, model, window)
     if current is not None:
         ground, heading, headway = over_ground(water, current, tangent)
     else:  # water speed is at least a tenth of the calm-water speed: always headway
@@ -351,15 +375,16 @@ def _price_pieces_in_turn(
     leg_axes = len(start_hours.shape)
     points = jnp.moveaxis(legs.piece_points, leg_axes, 0)  # (Q, L..., 2)
     tangents = jnp.moveaxis(legs.piece_tangents, leg_axes, 0)
-    hours, starts, water, sea, flow = _sail_pieces(points, tangents, start_hours, piece_length, params, field, model)
+    sailed = _sail_pieces(points, tangents, start_hours, piece_length, params, field, model)
+    hours, starts, water, window, sea, flow = sailed
     (channels, channel_rates, inside), (current, current_rates, inside_current) = sea, flow
     if model.layout.current is not None:
         inside = inside & inside_current
 
     if with_rates:
 
-        def terms(channels, current):
-            return _piece_terms(channels, current, tangents, piece_length, params, model)
+        def terms(channels, current):  # the scan's blend windows: the model's costliest part is not repeated
+            return _piece_terms(channels, current, tangents, piece_length, params, model, window=window)
 
         (_, comfort), (hours_change, comfort_change), (headway, zs) = jax.jvp(
             terms, (channels, current), (channel_rates, current_rates), has_aux=True
@@ -389,8 +414,9 @@ def _price_pieces_in_turn(
 def _sail_pieces(points, tangents, start_hours, piece_length, params: CostParams, field: Field, model: CostModel):
     """The clock over the pieces ``points``, ``tangents`` (``(Q, L..., 2)``, pieces first) of legs.
 
-    Returns ``(hours, starts, water)`` (``water``: the speeds through the
-    water) and the sea and current samples, each ``(Q, L...)`` first, with
+    Returns ``(hours, starts, water, window)`` (``water``: the speeds
+    through the water, ``window``: the speed-loss model's blend windows, None
+    without) and the sea and current samples, each ``(Q, L...)`` first, with
     their time rates and inside flags (the current's are None without
     currents).
     """
@@ -402,9 +428,9 @@ def _sail_pieces(points, tangents, start_hours, piece_length, params: CostParams
         flow = (None, None, None)
         if current_layout is not None:
             flow = _sample_with_rates(field.current, current_layout, params, point, time)
-        water = _water_speed_at(sea[0], flow[0], tangent, params, model)
+        water, window = _water_speed_at(sea[0], flow[0], tangent, params, model)
         (hours, _), _ = _piece_terms(sea[0], flow[0], tangent, piece_length, params, model, water)
-        return time + hours, (hours, time, water, sea, flow)
+        return time + hours, (hours, time, water, window, sea, flow)
 
     _, sailed = jax.lax.scan(piece, start_hours, (points, tangents), unroll=min(Q, PIECES_UNROLLED))
     return sailed

@@ -88,6 +88,7 @@ __all__ = [
     "beaufort_from_wind",
     "direction_coefficient",
     "encounter_angle",
+    "encounter_window",
     "form_coefficient",
     "froude_number",
     "kwon_speed_change",
@@ -221,16 +222,17 @@ def _beyond(cross, dot, angle_deg: float):
 
 
 def _blend_window(cross, dot):
-    """The one blend ``theta`` can be in: ``(past_first, past_second, t)``, ``t = (theta - bound + 3 deg) / 6 deg``.
+    """The one blend ``theta`` can be in: ``(region, t)``, ``t = (theta - bound + 3 deg) / 6 deg``.
 
-    ``past_first``, ``past_second``: ``theta`` beyond 45 and 105 deg, which
-    pick the bound (30, 60 or 150 deg); ``t`` is clipped to [0, 1] by the
-    smoothstep, and the blend is exactly 0 or 1 outside the window.
+    ``region`` (0., 1. or 2.: ``theta`` below 45, from 45 to 105, beyond 105
+    deg) picks the bound (30, 60 or 150 deg); ``t`` is clipped to [0, 1] by
+    the smoothstep, and the blend is exactly 0 or 1 outside the window.
     """
     past_first, past_second = (_beyond(cross, dot, split) for split in _REGION_SPLITS_DEG)
+    region = past_first.astype(cross.dtype) + past_second.astype(cross.dtype)
     trig = [(math.cos(math.radians(b)), math.sin(math.radians(b))) for b in SECTOR_BOUNDS_DEG]
-    cos_b = _pick(past_first, past_second, *(c for c, _ in trig))
-    sin_b = _pick(past_first, past_second, *(s for _, s in trig))
+    cos_b = _pick(region, *(c for c, _ in trig))
+    sin_b = _pick(region, *(s for _, s in trig))
     across = cross * cos_b - dot * sin_b  # |v| sin(theta - bound)
     along = dot * cos_b + cross * sin_b  # |v| cos(theta - bound): positive within 45 deg of the bound
     ahead = along > 0
@@ -238,16 +240,26 @@ def _blend_window(cross, dot):
     x = jnp.where(ahead, jnp.clip(ratio, -_BLEND_TAN_LIMIT, _BLEND_TAN_LIMIT), jnp.sign(across) * _BLEND_TAN_LIMIT)
     x2 = x * x
     angle = x * (1.0 + x2 * (-1.0 / 3.0 + x2 * (1.0 / 5.0 + x2 * (-1.0 / 7.0 + x2 / 9.0))))
-    return past_first, past_second, (jnp.degrees(angle) + SMOOTH_HALF_WIDTH_DEG) / (2.0 * SMOOTH_HALF_WIDTH_DEG)
+    return region, (jnp.degrees(angle) + SMOOTH_HALF_WIDTH_DEG) / (2.0 * SMOOTH_HALF_WIDTH_DEG)
 
 
-def _pick(past_first, past_second, first, second, third):
-    """Per sample, the value of the region ``theta`` is in (below 45, 45 to 105, beyond 105 deg)."""
-    return jnp.where(past_second, third, jnp.where(past_first, second, first))
+def _pick(region, first, second, third):
+    """Per sample, the value of the region ``theta`` is in (``region`` 0: below 45, 1: 45 to 105, 2: beyond 105 deg)."""
+    return jnp.where(region > 1.5, third, jnp.where(region > 0.5, second, first))
 
 
-@jax.custom_jvp
-def _smooth_direction_from_components(cross, dot, bn):
+def encounter_window(heading_unit, weather_vector):
+    """The blend window of the smoothed sectors the encounter angle lies in: ``(region, t)`` (:func:`_blend_window`).
+
+    Depends only on the heading and the weather's direction; computed once,
+    it can be passed to :func:`kwon_speed_change` (``window=``) where the
+    model is evaluated again at the same sample (the kernel's time rates).
+    """
+    cross, dot = _encounter_components(heading_unit, weather_vector)
+    return _blend_window(jnp.abs(cross), dot)
+
+
+def _smooth_direction_from_components(cross, dot, bn, window=None):
     """``direction_coefficient(theta, bn, smooth=True)`` from ``|h x s|`` and ``h . s`` (``theta = atan2``), without it.
 
     Only one blend can be between 0 and 1 (:func:`_blend_window`), and it
@@ -256,13 +268,22 @@ def _smooth_direction_from_components(cross, dot, bn):
     normalising), and ``atan`` of a number below 0.06 is its series to
     ``x^9`` (error below 1e-14). Outside the window the tangent is clamped, so
     the blend is exactly 0 or 1, as the step's. The arctangent is the costliest
-    operation of the model, and it runs at every piece. Differentiated, it
-    uses :func:`_smooth_direction_jvp`'s closed-form derivative.
+    operation of the model, and it runs at every piece. ``window``: the
+    ``(region, t)`` of these ``cross`` and ``dot`` if known already
+    (:func:`encounter_window`). Differentiated, it uses
+    :func:`_smooth_direction_jvp`'s closed-form derivative, which needs no
+    derivative of the window.
     """
+    region, t = jax.lax.stop_gradient(_blend_window(cross, dot) if window is None else window)
+    return _direction_in_window(cross, dot, bn, region, t)
+
+
+@jax.custom_jvp
+def _direction_in_window(cross, dot, bn, region, t):
+    """The smoothed ``C_beta`` in blend window ``(region, t)`` of ``cross``, ``dot``."""
     sectors = _sector_values(bn)
-    past_first, past_second, t = _blend_window(cross, dot)
-    low = _pick(past_first, past_second, *sectors[:3])
-    high = _pick(past_first, past_second, *sectors[1:])
+    low = _pick(region, *sectors[:3])
+    high = _pick(region, *sectors[1:])
     return low + (high - low) * _smoothstep(t)
 
 
@@ -277,24 +298,23 @@ def _sector_slopes(bn):
     )
 
 
-@_smooth_direction_from_components.defjvp
+@_direction_in_window.defjvp
 def _smooth_direction_jvp(primals, tangents):
     """The blend's derivative in closed form: ``d theta = (d dx - x dd) / (x^2 + d^2)``, ``d t = d theta / 6 deg``.
 
     Inside the blend window the series is the angle itself (slope 1); outside,
     the clamped position gives a flat smoothstep. So the tangent needs no
     derivative of the series, the clamps or the divisions: one quotient for
-    the turn of the encounter angle.
+    the turn of the encounter angle (the window's own tangents are not used).
     """
-    cross, dot, bn = primals
-    d_cross, d_dot, d_bn = tangents
+    cross, dot, bn, region, t = primals
+    d_cross, d_dot, d_bn = tangents[:3]
     sectors, slopes = _sector_values(bn), _sector_slopes(bn)
     size = cross * cross + dot * dot
     turn = jnp.where(size > 0, (dot * d_cross - cross * d_dot) / jnp.where(size > 0, size, 1.0), 0.0)
     turn = turn * (180.0 / math.pi) / (2.0 * SMOOTH_HALF_WIDTH_DEG)  # d t per unit change of the inputs
-    past_first, past_second, t = _blend_window(cross, dot)
-    low, high = _pick(past_first, past_second, *sectors[:3]), _pick(past_first, past_second, *sectors[1:])
-    low_slope, high_slope = _pick(past_first, past_second, *slopes[:3]), _pick(past_first, past_second, *slopes[1:])
+    low, high = _pick(region, *sectors[:3]), _pick(region, *sectors[1:])
+    low_slope, high_slope = _pick(region, *slopes[:3]), _pick(region, *slopes[1:])
     u = jnp.clip(t, 0.0, 1.0)
     blend, blend_slope = _smoothstep(t), 30.0 * u * u * (1.0 - u) * (1.0 - u)
     value = low + (high - low) * blend
@@ -368,6 +388,7 @@ def kwon_speed_change(
     has_wind: bool = True,
     smooth: bool = True,
     arctangent: bool = True,
+    window=None,
 ):
     """Speed change ``F = -dV`` (knots, <= 0) by Kwon (2008); see docs/model.md, Speed loss.
 
@@ -388,6 +409,8 @@ def kwon_speed_change(
         kernel's form: cheaper to evaluate and to differentiate; the same
         values to 1e-14 and derivatives to 1e-9,
         :func:`_smooth_direction_from_components`).
+      window: with ``arctangent=False``, the encounter's blend window if
+        known (:func:`encounter_window` of ``heading_unit`` and the weather).
     """
     _check(loading, hull)
     if has_wind:
@@ -399,7 +422,7 @@ def kwon_speed_change(
         bn, bn_power = beaufort_from_wave_height(_norm(wave_vector_m)), None
     if smooth and not arctangent:
         cross, dot = _encounter_components(heading_unit, weather)
-        c_beta = _smooth_direction_from_components(jnp.abs(cross), dot, bn)
+        c_beta = _smooth_direction_from_components(jnp.abs(cross), dot, bn, window)
     else:
         c_beta = direction_coefficient(encounter_angle(heading_unit, weather), bn, smooth=smooth)
     c_u = speed_coefficient(froude_number(speed_kn, length_m), block_coefficient, loading)
@@ -432,8 +455,18 @@ class KwonSpeedLoss:
     def __post_init__(self):
         _check(self.loading, self.hull)
 
-    def speed_change(self, speed_kn, sampled_channels, heading_unit, particulars: ShipParticulars, arctangent=True):
-        """``F`` in knots (<= 0) at each sample; ``sampled_channels`` is ``(..., 2 or 4)``."""
+    def window(self, sampled_channels, heading_unit):
+        """The blend window (:func:`encounter_window`) of the weather that sets the direction; None with steps."""
+        if not self.smooth:
+            return None
+        return encounter_window(
+            heading_unit, sampled_channels[..., 2:4] if self.has_wind else sampled_channels[..., :2]
+        )
+
+    def speed_change(
+        self, speed_kn, sampled_channels, heading_unit, particulars: ShipParticulars, arctangent=True, window=None
+    ):
+        """``F`` in knots (<= 0) at each sample; ``sampled_channels`` is ``(..., 2 or 4)``; ``window``: see ``window``."""
         wind = sampled_channels[..., 2:4] if self.has_wind else None
         return kwon_speed_change(
             speed_kn,
@@ -448,4 +481,5 @@ class KwonSpeedLoss:
             has_wind=self.has_wind,
             smooth=self.smooth,
             arctangent=arctangent,
+            window=window,
         )
