@@ -183,7 +183,8 @@ def run_study(
     ``STUDY_FINISH_CANDIDATES`` routes, from the annealed bests and the
     initial routes of its families, are polished against the exact coast, as
     ``solve`` finishes its seeds (seconds per problem on the demo, serial);
-    ``finish=False`` skips it. ``compaction`` ("auto", "always", "never"):
+    in open water its best route is polished in float64 (a twentieth of a
+    second); ``finish=False`` skips it. ``compaction`` ("auto", "always", "never"):
     whether converged problems' lanes are dropped from the batch
     (:mod:`shiproute_jax.lanes`).
     """
@@ -396,13 +397,16 @@ def _entry(setup: _Setup, outcome, index: int, n_combos: int, combo, index_in_st
     for r in range(len(families)):
         pool.append(best_exact(problem, outcome.candidates[r * n_combos + index], **options))
         pool.append(evaluate_exact(problem, setup.initial[r][index_in_study], **options))
-    if setup.finish and problem.obstacles:
+    if setup.finish:
         # As solve finishes its seeds: the best few of both polished against
-        # the exact coast (the kernel's land test is conservative near a coast;
-        # in open water the kernel's own polish has done this). A lattice
-        # corridor polished as it is can settle in a better basin than the one
-        # its annealing drifted to.
-        pool = tighten_best(problem, pool, count=STUDY_FINISH_CANDIDATES, **options)
+        # the exact coast (the kernel's land test is conservative near a coast),
+        # and a lattice corridor polished as it is can settle in a better basin
+        # than the one its annealing drifted to. In open water the best alone is
+        # polished in float64: the kernel's float32 polish leaves the longest
+        # tacking routes about 1e-4 above their optimum (beam sea at alpha 0.3:
+        # 1.1e-4 before, 2e-10 after, 0.05 s each).
+        count = STUDY_FINISH_CANDIDATES if problem.obstacles else 1
+        pool = tighten_best(problem, pool, count=count, **options)
     best = min(range(len(pool)), key=lambda i: preference(pool[i]))
     r = best // 2
     p, cost, name = r * n_combos + index, pool[best], families[r][index_in_study]
