@@ -88,7 +88,7 @@ def study_initial_routes(problem, pairs, progress: bool = False) -> list[list[Se
     families = family_seeds(problem, problem.optimiser.bypass_families)
     families = [seed for seed in families if _inside_field(problem, seed.polyline)]
     own, shared = [], []
-    for alpha, departure in _pair_bar(pairs, progress):
+    for alpha, departure in items_bar(pairs, progress, "corridors", "problem"):
         corridors = search.corridors(problem.optimiser.corridors, float(alpha), float(departure))
         corridors = [seed for seed in corridors if _inside_field(problem, seed.polyline)]
         fitting = _within_capacity(problem, corridors + families)  # as alone: an error only if none fits
@@ -106,14 +106,15 @@ def _cycled(seeds: list[Seed], width: int) -> list[Seed]:
     return [seeds[i % len(seeds)] for i in range(width)] if seeds else []
 
 
-def _pair_bar(pairs, progress: bool):
-    if not progress or len(pairs) < 2:
-        return pairs
+def items_bar(items: list, progress: bool, desc: str, unit: str):
+    """``items``, under a progress bar on stderr when ``progress`` and there are several (a study's stages)."""
+    if not progress or len(items) < 2:
+        return items
     import sys
 
     from tqdm.auto import tqdm
 
-    return tqdm(pairs, desc="corridors", unit="problem", file=sys.stderr, leave=False)
+    return tqdm(items, desc=desc, unit=unit, file=sys.stderr, leave=False)
 
 
 def _within_capacity(problem, seeds: list[Seed]) -> list[Seed]:

@@ -22,7 +22,7 @@ import numpy as np
 
 from .errors import InfeasibleProblemError, ShiprouteError
 from .problem import Problem
-from .seeding import densify_polyline, study_initial_routes
+from .seeding import densify_polyline, items_bar, study_initial_routes
 from .solver import (
     FINISH_CANDIDATES,
     best_exact,
@@ -263,7 +263,7 @@ def _study(
     size = chunk_size(problem, longest, len(combos), memory_limit)
     starts = list(range(0, len(combos), size))
     entries, evaluations, diagnostics = [], 0, None
-    for start in _chunk_bar(starts, progress):
+    for start in items_bar(starts, progress, "study", "chunk"):
         chunk_entries, outcome = _run_chunk(setup, combos, start, size, progress and len(starts) == 1)
         entries += chunk_entries
         evaluations += outcome.evaluations
@@ -374,17 +374,6 @@ def _borrow(setup: _Setup, entries: list, combos: list, i: int, j: int) -> bool:
         borrowed_from=j,
     )
     return True
-
-
-def _chunk_bar(starts: list, progress: bool):
-    """The chunks' starts, under a progress bar when there are several."""
-    if not progress or len(starts) < 2:
-        return starts
-    import sys
-
-    from tqdm.auto import tqdm
-
-    return tqdm(starts, desc="study", unit="chunk", file=sys.stderr, leave=False)
 
 
 def _entry(setup: _Setup, outcome, index: int, n_combos: int, combo, index_in_study: int) -> StudyEntry:
