@@ -27,7 +27,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from shiproute_jax import config  # noqa: E402
-from shiproute_jax.io import scenario as sc  # noqa: E402
+from shiproute_jax.io import scenario, scenario_types, validate  # noqa: E402
 
 TARGET = ROOT / "docs" / "scenario.md"
 
@@ -57,7 +57,7 @@ def _code(value) -> str:
     return f"`{value}`"
 
 
-SHIP = sc.ShipSpec()
+SHIP = scenario_types.ShipSpec()
 
 
 def _entries() -> list[Entry]:
@@ -65,8 +65,8 @@ def _entries() -> list[Entry]:
         Entry(
             "geometry",
             "string",
-            _code(f'"{sc.DEFAULT_GEOMETRY}"'),
-            _choices(sc.GEOMETRIES),
+            _code(f'"{validate.DEFAULT_GEOMETRY}"'),
+            _choices(scenario_types.GEOMETRIES),
             "coordinates of every position: `(x, y)` in nm on the plane, `(lon, lat)` in degrees on the sphere",
         ),
         Entry(
@@ -86,20 +86,28 @@ def _entries() -> list[Entry]:
         Entry(
             "speed",
             "number (knots)",
-            _code(sc.DEFAULT_SPEED_KNOTS),
-            f"[{sc.MIN_SPEED_KNOTS:g}, {sc.MAX_SPEED_KNOTS:g}]",
+            _code(validate.DEFAULT_SPEED_KNOTS),
+            f"[{validate.MIN_SPEED_KNOTS:g}, {validate.MAX_SPEED_KNOTS:g}]",
             "the ship's calm-water speed through the water, `u`",
-            sc.MIN_SPEED_KNOTS,
-            sc.MAX_SPEED_KNOTS,
+            validate.MIN_SPEED_KNOTS,
+            validate.MAX_SPEED_KNOTS,
         ),
         Entry(
             "alpha",
             "number",
-            _code(sc.DEFAULT_ALPHA),
+            _code(validate.DEFAULT_ALPHA),
             "[0, 1]",
             "weight of time in the cost `S = alpha T + (1 - alpha) C` (1: fastest route, 0: most comfortable)",
             0.0,
             1.0,
+        ),
+        Entry(
+            "arrival",
+            "date-time, or number (hours)",
+            "none",
+            "after `departure`, and within the forecast's last step; a number is hours after departure (> 0)",
+            "arrive no later than this: a later route is infeasible; one that cannot make it at the top of "
+            "`ship.speed_range` (or at `speed`) on the shortest sea route is refused, naming the speed it needs",
         ),
         Entry(
             "departure",
@@ -111,8 +119,8 @@ def _entries() -> list[Entry]:
         Entry(
             "comfort.model",
             "string",
-            _code(f'"{sc.DEFAULT_COMFORT_MODEL}"'),
-            _choices(sc.COMFORT_MODELS),
+            _code(f'"{validate.DEFAULT_COMFORT_MODEL}"'),
+            _choices(scenario_types.COMFORT_MODELS),
             "comfort term `C`: `linear` is the paper's `(z . t) d`, `beam` is `|z x t|^2 d` (see model.md)",
         ),
         Entry(
@@ -134,21 +142,21 @@ def _entries() -> list[Entry]:
             "field.wave",
             "[east, north] (m)",
             "—",
-            f"Hs = |w| <= {sc.MAX_WAVE_HEIGHT_M:g} m",
+            f"Hs = |w| <= {validate.MAX_WAVE_HEIGHT_M:g} m",
             "a uniform, steady wave propagation vector of length Hs, instead of a file",
         ),
         Entry(
             "field.wind",
             "[east, north] (m/s)",
             "no wind",
-            f"|v| <= {sc.MAX_WIND_MS:g} m/s; only with `field.wave`",
+            f"|v| <= {validate.MAX_WIND_MS:g} m/s; only with `field.wave`",
             "a uniform wind (where the air goes)",
         ),
         Entry(
             "field.current",
             "[east, north] (knots)",
             "no current",
-            f"|c| <= {sc.MAX_CURRENT_KNOTS:g} kn; only with `field.wave`",
+            f"|c| <= {validate.MAX_CURRENT_KNOTS:g} kn; only with `field.wave`",
             "a uniform current (where the water goes)",
         ),
         Entry(
@@ -184,17 +192,17 @@ def _entries() -> list[Entry]:
             "obstacles.builtin",
             "string",
             "—",
-            _choices(sc.BUILTIN_COASTLINES),
+            _choices(scenario_types.BUILTIN_COASTLINES),
             "a coastline shipped with the package (GSHHS-h, clipped)",
         ),
         Entry(
             "obstacles.clearance",
             "number (nm)",
             _code(0.0),
-            f"[0, {sc.MAX_CLEARANCE_NM:g}]",
+            f"[0, {validate.MAX_CLEARANCE_NM:g}]",
             "every polygon is grown by this distance",
             0.0,
-            sc.MAX_CLEARANCE_NM,
+            validate.MAX_CLEARANCE_NM,
         ),
         Entry(
             "obstacles.snap",
@@ -206,7 +214,7 @@ def _entries() -> list[Entry]:
         Entry(
             "waypoints.spacing",
             "number (nm)",
-            f"straight-line length / {sc.DEFAULT_SPACING_DIVISIONS}",
+            f"straight-line length / {validate.DEFAULT_SPACING_DIVISIONS}",
             "> 0",
             "`L_d` of the waypoint rule: legs longer than `2 L_d` are split, shorter than `L_d / 2` merged",
             0.0,
@@ -216,26 +224,26 @@ def _entries() -> list[Entry]:
         Entry(
             "waypoints.capacity",
             "integer",
-            _code(sc.DEFAULT_CAPACITY),
-            f">= {sc.MIN_CAPACITY}, at least `ceil(length / spacing) + 1`",
+            _code(validate.DEFAULT_CAPACITY),
+            f">= {validate.MIN_CAPACITY}, at least `ceil(length / spacing) + 1`",
             "the most waypoints a route may have (the padded array size)",
-            sc.MIN_CAPACITY,
+            validate.MIN_CAPACITY,
             None,
         ),
         Entry(
             "waypoints.samples_per_leg",
             "integer",
-            _code(sc.DEFAULT_SAMPLES_PER_LEG),
-            f"[1, {sc.MAX_SAMPLES_PER_LEG}]",
+            _code(validate.DEFAULT_SAMPLES_PER_LEG),
+            f"[1, {validate.MAX_SAMPLES_PER_LEG}]",
             "`Q`: each leg is priced as `Q` equal pieces (1 is the paper's rule)",
             1,
-            sc.MAX_SAMPLES_PER_LEG,
+            validate.MAX_SAMPLES_PER_LEG,
         ),
         Entry(
             "ship.speed_loss",
             "string",
             _code(f'"{SHIP.speed_loss}"'),
-            _choices(sc.SPEED_LOSS_MODELS),
+            _choices(scenario_types.SPEED_LOSS_MODELS),
             "involuntary speed loss in wind and waves: `none` keeps the speed constant, `kwon` is Kwon (2008)",
         ),
         Entry(
@@ -267,13 +275,90 @@ def _entries() -> list[Entry]:
             None,
             True,
         ),
-        Entry("ship.loading", "string", _code(f'"{SHIP.loading}"'), _choices(sc.SHIP_LOADINGS), "loading condition"),
+        Entry(
+            "ship.loading",
+            "string",
+            _code(f'"{SHIP.loading}"'),
+            _choices(scenario_types.SHIP_LOADINGS),
+            "loading condition",
+        ),
         Entry(
             "ship.hull",
             "string",
             _code(f'"{SHIP.hull}"'),
-            _choices(sc.SHIP_HULLS),
+            _choices(scenario_types.SHIP_HULLS),
             "`general` (tankers, bulk carriers, general cargo) or `container`",
+        ),
+        Entry(
+            "ship.power",
+            "string or table",
+            "none: no energy is priced",
+            '`"swopp3"`, or a table `[ship.power]` with `model = "swopp3"` and any of `K_h` (> 0), `K_a`, `A_w`, '
+            "`K_w` (>= 0, each at most 1e6)",
+            "the power model (model.md, Power): energy, fuel and CO2 are then reported, and `objective.energy` may "
+            "weigh them; the table's coefficients replace the SWOPP3 ship's",
+        ),
+        Entry(
+            "ship.sfoc",
+            "number (g/kWh)",
+            _code(SHIP.sfoc),
+            f"(0, {validate.MAX_SFOC_G_PER_KWH:g}]",
+            "specific fuel oil consumption: fuel (t) = sfoc x energy (MWh) / 1000",
+            0.0,
+            validate.MAX_SFOC_G_PER_KWH,
+            True,
+        ),
+        Entry(
+            "ship.fuel",
+            "string",
+            _code(f'"{SHIP.fuel}"'),
+            _choices(scenario_types.FUEL_CO2_FACTORS),
+            "IMO fuel type: CO2 (t) = its factor x fuel (t); "
+            + ", ".join(f"{name} {factor:g}" for name, factor in scenario_types.FUEL_CO2_FACTORS.items()),
+        ),
+        Entry(
+            "ship.speed_range",
+            "[number, number] (knots)",
+            "none: every leg at `speed`",
+            f"`0 < v_min <= speed <= v_max <= {validate.MAX_SPEED_KNOTS:g}`",
+            "each leg's speed through the water becomes a choice of the optimiser, within this range; `speed` "
+            "is where it starts",
+        ),
+        Entry(
+            "objective.time",
+            "number (per hour)",
+            "0",
+            "[0, 1e6]; not all three weights zero",
+            "with `[objective]`, `S = time T + comfort C + energy E` replaces the paper's alpha (which must then "
+            "be absent)",
+        ),
+        Entry("objective.comfort", "number (per unit of C)", "0", "[0, 1e6]", "the weight of the comfort `C`"),
+        Entry(
+            "objective.energy",
+            "number (per MWh)",
+            "0",
+            "[0, 1e6]; above 0 needs `ship.power`",
+            "the weight of the energy `E`",
+        ),
+        Entry(
+            "limits.max_wave_height",
+            "number (m)",
+            "none",
+            f"(0, {validate.MAX_WAVE_HEIGHT_M:g}]",
+            "a route that meets a significant wave height above this (at any piece's sample) is infeasible",
+            0.0,
+            validate.MAX_WAVE_HEIGHT_M,
+            True,
+        ),
+        Entry(
+            "limits.max_wind",
+            "number (m/s)",
+            "none",
+            f"(0, {validate.MAX_WIND_MS:g}]",
+            "a route that meets a wind above this (at any piece's sample) is infeasible",
+            0.0,
+            validate.MAX_WIND_MS,
+            True,
         ),
     ]
 
@@ -307,8 +392,8 @@ def _optimiser_entries() -> list[Entry]:
 
 def check_coverage() -> None:
     """Every key the reader accepts is documented, and nothing else."""
-    accepted = {k for k in sc.TOP_LEVEL_KEYS if k not in sc.TABLE_KEYS and k != "optimiser"}
-    accepted |= {f"{table}.{key}" for table, keys in sc.TABLE_KEYS.items() for key in keys}
+    accepted = {k for k in scenario.TOP_LEVEL_KEYS if k not in scenario.TABLE_KEYS and k != "optimiser"}
+    accepted |= {f"{table}.{key}" for table, keys in scenario.TABLE_KEYS.items() for key in keys}
     documented = {e.key for e in ENTRIES}
     missing, extra = sorted(accepted - documented), sorted(documented - accepted)
     if missing or extra:

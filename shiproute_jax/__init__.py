@@ -18,19 +18,23 @@ from __future__ import annotations
 
 import importlib
 
-from .errors import InfeasibleProblemError, ShiprouteError  # noqa: F401 - eager: the CLI's guard needs them
+from .interrupts import guard_the_command_line
+
+guard_the_command_line()  # first: the command line's Ctrl-C guard, before jax (about 2 s to import)
+
+from .errors import InfeasibleProblemError, ShiprouteError  # noqa: E402, F401 - cheap, and the public error types
 
 # Public name -> the module (relative to this package) that defines it.
 _LAZY = {
     "OptimiserConfig": ".config",
     "Problem": ".problem",
-    "create_problem": ".problem",
-    "load_problem": ".problem",
-    "problem_from_scenario": ".problem",
-    "Diagnostics": ".solver",
-    "Result": ".solver",
-    "evaluate": ".solver",
-    "evaluate_exact": ".solver",
+    "create_problem": ".loading",
+    "load_problem": ".loading",
+    "problem_from_scenario": ".loading",
+    "Diagnostics": ".results",
+    "Result": ".results",
+    "evaluate": ".evaluation",
+    "evaluate_exact": ".evaluation",
     "solve": ".solver",
 }
 

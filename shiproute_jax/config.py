@@ -5,7 +5,7 @@ defaults, their documentation and their checks. The scenario's
 ``[optimiser]`` table is read through :meth:`OptimiserConfig.from_table`
 (errors name ``optimiser.<key>``), the Python API builds it directly (the same
 checks run in ``__post_init__``), and the kernel's static part is derived from
-it by :meth:`OptimiserConfig.kernel`. ``docs/scenario.md`` is generated from
+it by ``annealing.tempering_config``. ``docs/scenario.md`` is generated from
 :data:`SETTINGS`.
 """
 
@@ -136,14 +136,6 @@ class OptimiserConfig:
             return cls(**values)
         except ShiprouteError as error:
             raise ShiprouteError(f"{source}: {error}") from None
-
-    def kernel(self):
-        """The static part the compiled round depends on (shapes come from the arrays)."""
-        from .kernel.tempering import TemperingConfig
-
-        return TemperingConfig(
-            steps_per_round=self.steps_per_round, move=self.move, bumps_per_step=1 if self.bump_fraction > 0 else 0
-        )
 
 
 SETTINGS = {item.name: item for item in dataclasses.fields(OptimiserConfig)}

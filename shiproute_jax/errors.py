@@ -22,18 +22,8 @@ class IllPosedWarning(UserWarning):
     """
 
 
-def _guard_the_command_line() -> None:
-    """Install the Ctrl-C guard before the package's imports (jax: about 2 s) when run as ``shiproute``.
+class DataWarning(UserWarning):
+    """An input file held values that were repaired to be used (for example infinite cells filled like missing ones).
 
-    This is the first module ``shiproute_jax`` imports, so for the command
-    line the guard is in place within milliseconds of the start; in every
-    other process (a notebook, a test) nothing changes. ``cli.main`` installs
-    the same guard again (idempotent) for callers that import it otherwise.
+    The command line prints each one on a line of its own, ``shiproute: warning: ...``, naming the file.
     """
-    from .io.outputs import install_interrupt_guard, launched_as_command_line
-
-    if launched_as_command_line():
-        install_interrupt_guard()
-
-
-_guard_the_command_line()

@@ -1,269 +1,184 @@
-"""The finish: a polish of the best routes against the exact coastline, on the host (docs/algorithm.md).
+"""The finish: choosing and polishing the best routes against the exact coast (docs/algorithm.md).
 
-The kernel's land test is conservative: it keeps routes a few tenths of a nm
-further from the coast than the exact test needs. Where the optimum hugs a
-lee shore that margin costs. So the last stage works with the exact test
-(``geography.exact``) and the exact float64 cost:
-
-1. a projected L-BFGS: each step is cut back, waypoint by waypoint, until no
-   leg meets an obstacle, then accepted only if it lowers the cost;
-2. a greedy pattern search: every waypoint tries a shift down its gradient and
-   at 45 and 90 degrees to either side, red-black, keeping what lowers the cost
-   and stays clear; each waypoint's step grows on success and shrinks on
-   failure. This slides waypoints along the coast where the gradient points
-   into land.
-
-Both keep the waypoint rule: no leg above ``2 L_d`` and none below ``L_d / 2``
-(or below its own length, for a short leg the rule had to keep).
+Every seed offers its annealed best and its initial route; both are put
+under the waypoint rule (:func:`ruled`) and priced exactly; the best few are
+polished against the exact coastline (``exact_polish.tighten``); loops by
+which a constant-speed ship waits for the weather are taken out when that is
+cheap (:func:`straightened`); :func:`assess_convergence` says when the
+annealing had not settled.
 """
 
 from __future__ import annotations
 
-import functools
-import math
-
-import jax
-import jax.numpy as jnp
 import numpy as np
 
+from .batch import starting_speeds
+from .evaluation import best_exact, evaluate_exact, preference
+from .exact_polish import tighten
 from .geography.exact import obstacle_index
-from .kernel.cost import evaluate_route
-from .kernel.earth import nm_per_degree
-from .kernel.land import empty_land
-from .kernel.moves import Context, make_chain, shift_deltas
-from .kernel.route import pad_route
-from .straightening import backtracking_mask
+from .geography.waypoint_rule import apply_waypoint_rule, carried_speeds
+from .problem import Problem
+from .results import Diagnostics, RouteCost
+from .speed_polish import polish_speeds
+from .straightening import remove_loops
 
-LBFGS_MEMORY = 8
-
-
-def padded_size(count: int) -> int:
-    """Padded length for a route of ``count`` points: powers of two from 128, so few shapes compile."""
-    return max(128, 1 << int(math.ceil(math.log2(max(count, 2)))))
+FINISH_CANDIDATES = 3  # routes (best first, from distinct seeds) polished against the exact coast
+FINISH_WITHIN = 1.03  # ... if within 3 % of the best
 
 
-TURNS = np.array([0.0, math.pi / 4, -math.pi / 4, math.pi / 2, -math.pi / 2, math.pi])
+def finish(problem: Problem, routes, speeds=None, **options) -> RouteCost:
+    """The best of candidate routes (and their legs' speeds) after the waypoint rule, by exact cost (feasible first)."""
+    speeds = [None] * len(routes) if speeds is None else speeds
+    ruled_routes = [ruled_voyage(problem, route, legs) for route, legs in zip(routes, speeds)]
+    return best_exact(problem, [r for r, _ in ruled_routes], [s for _, s in ruled_routes], **options)
 
 
-def _objective(points, count, params, field, model, min_leg, max_leg):
-    """Exact S (float64) plus a penalty that keeps legs within [min_leg, max_leg]; and S."""
-    ev = evaluate_route(points, count, params, field, model)
-    real = jnp.arange(points.shape[0] - 1) < count - 1
-    over = jnp.where(real, jnp.maximum(ev.lengths - max_leg, 0.0) + jnp.maximum(min_leg - ev.lengths, 0.0), 0.0)
-    return ev.S + 1e3 * jnp.sum(over * over), ev.S
+def ruled(problem: Problem, route) -> np.ndarray:
+    """``route`` under the waypoint rule that every reported route keeps (long legs split, short ones merged)."""
+    index = obstacle_index(problem.obstacles) if problem.obstacles else None
+    return apply_waypoint_rule(route, problem.spacing, problem.geometry_object, index)
 
 
-_value_and_gradient = jax.jit(jax.value_and_grad(_objective, has_aux=True), static_argnames=("model",))
+def ruled_voyage(problem: Problem, route, speeds=None) -> tuple[np.ndarray, np.ndarray | None]:
+    """:func:`ruled`, with the legs' ``speeds`` carried over to the ruled route's legs (None stays None)."""
+    new_route = ruled(problem, route)
+    return new_route, None if speeds is None else carried_speeds(route, speeds, new_route)
 
 
-@functools.partial(jax.jit, static_argnames=("model",))
-def _shift_deltas(points, count, proposals, params, field, model):
-    """``(T, n)`` exact change of S from moving each waypoint alone to ``proposals[t, k]`` (later times to first order)."""
-    context = Context(params, field, jax.tree_util.tree_map(lambda a: jnp.asarray(a, points.dtype), empty_land()))
-    chain = make_chain(points, count, context, model, False)
-    return jax.vmap(lambda proposal: shift_deltas(chain, proposal, context, model, False).delta)(proposals)
+def polished(problem: Problem, cost: RouteCost, keep_loops: bool = True, **options) -> RouteCost:
+    """``cost``'s route polished against the exact coast, and its legs' speeds settled when they are free.
 
-
-class _Route:
-    """A route being finished: waypoints, their nm frame, the exact cost and its gradient."""
-
-    def __init__(self, problem, route, options, keep_loops: bool = True):
-        self.problem = problem
-        self.model = problem.cost_model()
-        self.index = obstacle_index(problem.obstacles) if problem.obstacles else None
-        self.n = route.shape[0]
-        self.capacity = padded_size(self.n)
-        lengths = np.asarray(problem.geometry_object.distance_np(route[:-1], route[1:]))
-        spacing = problem.spacing
-        self.min_leg = np.minimum(0.5 * spacing, lengths * (1 - 1e-9))
-        self.max_leg = max(2.0 * spacing, float(lengths.max(initial=0.0)))
-        if problem.geometry == "sphere":
-            east, north = nm_per_degree(route[:, 1])
-            self.nm_per_unit = np.stack([east, np.full(self.n, north)], 1)
-        else:
-            self.nm_per_unit = np.ones((self.n, 2))
-        with jax.enable_x64(True):
-            self.params = jax.tree_util.tree_map(jnp.asarray, problem.cost_params(dtype=np.float64, **options))
-            self.field = problem.kernel_arrays(jnp.float64)
-            self.count = jnp.asarray(self.n, jnp.int64)
-            self.leg_bounds = (
-                jnp.asarray(np.concatenate([self.min_leg, np.zeros(self.capacity - self.n)])),
-                jnp.asarray(self.max_leg, jnp.float64),
-            )
-        self.calls = 0
-        # Without ``keep_loops`` a leg may not start to run against the local
-        # course (``straightening``); those that already do are left free.
-        self.loops_allowed = None if keep_loops else backtracking_mask(route, problem.geometry)
-
-    def evaluate(self, route):
-        """(objective, S, gradient per nm ``(n, 2)``) of ``route``."""
-        padded, _ = pad_route(route, self.capacity)
-        with jax.enable_x64(True):
-            (value, S), grad = jax.device_get(
-                _value_and_gradient(padded, self.count, self.params, self.field, self.model, *self.leg_bounds)
-            )
-        self.calls += 1
-        value, S = float(value), float(S)
-        grad = np.asarray(grad)[: self.n] / self.nm_per_unit
-        grad[0] = grad[-1] = 0.0
-        return value, S, grad
-
-    def blocked(self, route) -> np.ndarray:
-        """``(n - 1,)`` legs that meet an obstacle or break the waypoint rule (``(T, n - 1)`` for routes ``(T, n, 2)``)."""
-        a, b = route[..., :-1, :], route[..., 1:, :]
-        lengths = np.asarray(self.problem.geometry_object.distance_np(a.reshape(-1, 2), b.reshape(-1, 2))).reshape(
-            a.shape[:-1]
-        )
-        bad = (lengths > self.max_leg) | (lengths < self.min_leg)
-        if self.loops_allowed is not None:
-            bad |= backtracking_mask(route, self.problem.geometry) & ~self.loops_allowed
-        if self.index is None:
-            return bad
-        return bad | self.index.legs_blocked(a.reshape(-1, 2), b.reshape(-1, 2)).reshape(a.shape[:-1])
-
-    def deltas(self, route, proposals) -> np.ndarray:
-        """``(T, n)`` exact change of S from moving each waypoint alone to ``proposals[t]`` (T = len(TURNS))."""
-        padded, _ = pad_route(route, self.capacity)
-        extra = np.broadcast_to(padded[None, self.n :], (proposals.shape[0], self.capacity - self.n, 2))
-        with jax.enable_x64(True):
-            delta = _shift_deltas(
-                padded, self.count, np.concatenate([proposals, extra], axis=1), self.params, self.field, self.model
-            )
-        self.calls += 1
-        return np.asarray(delta)[:, : self.n]
-
-    def move(self, route, shift_nm):
-        return route + shift_nm / self.nm_per_unit
-
-
-def _projected(state: _Route, route, shift_nm):
-    """``route`` moved by ``shift_nm``, each waypoint's shift halved until none of its legs meets land."""
-    scale = np.ones(state.n)
-    for _ in range(8):
-        trial = state.move(route, shift_nm * scale[:, None])
-        bad_leg = state.blocked(trial)
-        if not bad_leg.any():
-            return trial
-        bad = np.zeros(state.n, bool)
-        bad[:-1] |= bad_leg
-        bad[1:] |= bad_leg
-        scale[bad] *= 0.5
-    scale[bad] = 0.0
-    trial = state.move(route, shift_nm * scale[:, None])
-    return trial if not state.blocked(trial).any() else route
-
-
-def _lbfgs(state: _Route, route, iterations: int):
-    value, S, grad = state.evaluate(route)
-    memory = []
-    for _ in range(iterations):
-        direction = _two_loop(grad, memory)
-        if np.sum(direction * grad) >= 0:
-            memory, direction = [], -grad
-        step, accepted = 1.0, False
-        for _ in range(12):
-            trial = _projected(state, route, step * direction)
-            new_value, new_S, new_grad = state.evaluate(trial)
-            if new_value < value - 1e-4 * abs(np.sum(grad * (trial - route) * state.nm_per_unit)):
-                accepted = True
-                break
-            step *= 0.5
-        if not accepted:
-            break
-        s = ((trial - route) * state.nm_per_unit).ravel()
-        y = (new_grad - grad).ravel()
-        if np.dot(s, y) > 1e-12:
-            memory = (memory + [(s, y)])[-LBFGS_MEMORY:]
-        route, value, S, grad = trial, new_value, new_S, new_grad
-        if np.max(np.abs(s)) < 1e-5:
-            break
-    return route, value, S
-
-
-def _two_loop(grad, memory):
-    q = grad.ravel().copy()
-    alphas = []
-    for s, y in reversed(memory):
-        a = np.dot(s, q) / np.dot(y, s)
-        alphas.append(a)
-        q -= a * y
-    if memory:
-        s, y = memory[-1]
-        q *= np.dot(s, y) / np.dot(y, y)
-    else:
-        q *= 1.0 / max(np.max(np.abs(q)), 1e-12)  # a first step of about 1 nm
-    for (s, y), a in zip(memory, reversed(alphas)):
-        b = np.dot(y, q) / np.dot(y, s)
-        q += (a - b) * s
-    return -q.reshape(grad.shape)
-
-
-def _pattern_search(state: _Route, route, passes: int, spacing: float):
-    """Red-black pattern moves judged waypoint by waypoint with the exact change, each clear of land."""
-    value, S, grad = state.evaluate(route)
-    step = np.full(state.n, 0.05 * spacing)
-    turns = TURNS
-    interior = np.zeros(state.n, bool)
-    interior[1:-1] = True
-    for _ in range(passes):
-        for parity in (0, 1):
-            movers = interior & (np.arange(state.n) % 2 == parity)
-            heading = np.arctan2(-grad[:, 1], -grad[:, 0])[None, :] + turns[:, None]
-            shift = step[None, :, None] * np.stack([np.cos(heading), np.sin(heading)], -1)  # (T, n, 2)
-            proposals = route[None] + shift / state.nm_per_unit[None]
-            delta = state.deltas(route, proposals)
-            trials = np.where(movers[None, :, None], proposals, route[None])
-            bad_leg = state.blocked(trials)  # (T, n - 1)
-            bad = np.zeros(delta.shape, bool)
-            bad[:, :-1] |= bad_leg
-            bad[:, 1:] |= bad_leg
-            ok = movers[None] & ~bad & (delta < 0)
-            best = np.argmin(np.where(ok, delta, np.inf), axis=0)
-            moved = ok[best, np.arange(state.n)]
-            if not moved.any():
-                step[movers] *= 0.5
-                continue
-            trial = route.copy()
-            trial[moved] = proposals[best[moved], np.flatnonzero(moved)]
-            new_value, new_S, new_grad = state.evaluate(trial)
-            if new_value < value and not state.blocked(trial).any():
-                route, value, S, grad = trial, new_value, new_S, new_grad
-                step[moved] *= 1.5
-                step[movers & ~moved] *= 0.5
-            else:
-                step[movers] *= 0.5
-        if np.max(step[interior]) < 1e-4:
-            break
-    return route, value, S
-
-
-def tighten(
-    problem,
-    route,
-    lbfgs_iterations: int = 10,
-    pattern_passes: int = 20,
-    rounds: int = 3,
-    keep_loops: bool = True,
-    **options,
-) -> np.ndarray:
-    """``route`` polished against the exact coast (a feasible route stays feasible; start and end fixed).
-
-    With ``keep_loops=False`` no leg may come to run against the local course
-    (``straightening.backtracking_mask``) that did not at the start.
-    ``options`` are ``alpha``, ``departure_offset``, ``member_weights`` as in
-    ``Problem.cost_params``.
+    With free speeds the two alternate: the speeds for the waypoints
+    (``speed_polish``, which also says what an hour of the arrival time is
+    worth), then the waypoints for those speeds with time at that price.
     """
-    route = np.asarray(route, dtype=np.float64)
-    if route.shape[0] < 3:
-        return route
-    state = _Route(problem, route, options, keep_loops)
-    if state.blocked(route).any():
-        return route
-    previous = math.inf
-    for _ in range(rounds):
-        route, _, _ = _lbfgs(state, route, lbfgs_iterations)
-        route, value, _ = _pattern_search(state, route, pattern_passes, problem.spacing)
-        if previous - value <= 1e-6 * abs(value):
-            break
-        previous = value
-    return route
+    route, speeds, price = cost.route, cost.speeds, 0.0
+    for _ in range(SPEED_ROUNDS if problem.free_speed else 1):
+        if problem.free_speed:
+            speeds, price = polish_speeds(problem, route, speeds, **options)
+        moved = tighten(problem, route, speeds=speeds, time_price=price, keep_loops=keep_loops, **options)
+        route, speeds = ruled_voyage(problem, moved, speeds if problem.free_speed else None)
+    if problem.free_speed:
+        speeds, _ = polish_speeds(problem, route, speeds, **options)
+    return evaluate_exact(problem, route, speeds=speeds, **options)
+
+
+SPEED_ROUNDS = 2  # speeds, then waypoints, twice: the second pass moves the route by little
+
+
+def tighten_best(problem: Problem, candidates: list, count: int = FINISH_CANDIDATES, **options) -> list:
+    """``candidates`` with the ``count`` best feasible ones polished (:func:`polished`).
+
+    Only candidates within ``FINISH_WITHIN`` of the best can overtake it once
+    polished; a polished route replaces its candidate when it is cheaper. With
+    free speeds a candidate late or above a limit is polished too: its speeds
+    may make it feasible.
+    """
+    candidates = list(candidates)
+    usable = [i for i in range(len(candidates)) if candidates[i].feasible or _speeds_may_mend(problem, candidates[i])]
+    order = sorted(usable, key=lambda i: preference(candidates[i]))
+    if not order:
+        return candidates
+    best = candidates[order[0]].S
+    for i in [i for i in order if candidates[i].S <= FINISH_WITHIN * best or not candidates[i].feasible][:count]:
+        tightened = polished(problem, candidates[i], **options)
+        if preference(tightened) < preference(candidates[i]):
+            candidates[i] = tightened
+    return candidates
+
+
+def _speeds_may_mend(problem: Problem, cost: RouteCost) -> bool:
+    """A route that only arrives late or meets weather above a limit, whose speeds are free to change."""
+    clear = cost.inside_field and cost.clear_of_land and cost.headway
+    return problem.free_speed and clear and not (cost.on_time and cost.within_limits)
+
+
+def finish_seeds(problem: Problem, seeds, initial, annealed_routes, annealed_speeds=None) -> tuple[list, list]:
+    """Per seed, its best exact route after the finish, and a row describing it.
+
+    Each seed offers two candidates: the annealed best and the initial route
+    itself. The kernel's land test is conservative, so an initial route
+    hugging a coast may beat what the annealer could vouch for; and polished
+    against the exact coast, a lattice corridor can settle in a better basin
+    than the one the annealing drifted to. The best few of both are polished.
+    ``annealed_speeds`` (per seed, per route) are the annealed legs' speeds;
+    an initial route starts at the speed that meets the arrival (``batch.starting_speeds``).
+    """
+    rows, pool = [], []
+    annealed_speeds = annealed_speeds or [None] * len(seeds)
+    for seed_route, routes, start, legs in zip(seeds, annealed_routes, initial, annealed_speeds):
+        start_speeds = starting_speeds(problem, start, problem.arrival_hours, start.shape[0])[:-1]
+        annealed, unannealed = finish(problem, routes, legs), finish(problem, [start], [start_speeds])
+        rows.append(
+            {
+                "name": seed_route.name,
+                "origin": seed_route.origin,
+                "initial_S": evaluate_exact(problem, start, speeds=start_speeds).S,
+                "annealed_S": min((annealed, unannealed), key=preference).S,
+            }
+        )
+        pool += [annealed, unannealed]
+    pool = tighten_best(problem, pool, count=FINISH_CANDIDATES + 1)
+    chosen = [min(pool[2 * i : 2 * i + 2], key=preference) for i in range(len(seeds))]
+    for row, cost in zip(rows, chosen):
+        row.update(S=cost.S, feasible=cost.feasible)
+    return rows, chosen
+
+
+def straightened(problem: Problem, best: RouteCost) -> tuple[RouteCost, dict]:
+    """``best`` without the loops of a constant-speed ship waiting for the weather, when they are cheap (``straightening``)."""
+
+    def polished_route(route):
+        speeds = _speeds_for(problem, best, route)
+        return polished(problem, evaluate_exact(problem, route, speeds=speeds), keep_loops=False)
+
+    def exact(route):
+        route, speeds = ruled_voyage(problem, route, _speeds_for(problem, best, route))
+        return evaluate_exact(problem, route, speeds=speeds)
+
+    return remove_loops(problem, best, exact, polished_route, problem.optimiser.loop_tolerance)
+
+
+def _speeds_for(problem: Problem, best: RouteCost, route) -> np.ndarray | None:
+    """The legs' speeds of ``route`` (``best``'s route with waypoints taken out) carried over from ``best``."""
+    if not problem.free_speed:
+        return None
+    return carried_speeds(best.route, best.speeds, route)
+
+
+STILL_FALLING = 2e-3  # relative fall of the best energy over the last rounds that says "not converged"
+FINISH_GAP = 0.02  # relative gain of the exact finish over the annealed best that says the same
+
+
+def assess_convergence(
+    diagnostics: Diagnostics, problem_index: int, final_S: float, rounds: int, window: int = 3
+) -> list[str]:
+    """Reasons to doubt that the annealing converged on problem ``problem_index`` (empty: no doubt).
+
+    Two signs are read: the main phase ran its whole budget while its best
+    was still falling, and the finish (exact coast, local polish) improved
+    the annealed best by a wide margin, which means the chains had not
+    settled in the bottom of their basin.
+    """
+    notes = []
+    energy = np.asarray(diagnostics.best_energy)[:, problem_index]
+    ran = energy.shape[0] - 1
+    if ran >= rounds and ran > window and np.isfinite(energy[-1 - window]):
+        fall = (energy[-1 - window] - energy[-1]) / max(abs(float(energy[-1])), 1e-12)
+        if fall > STILL_FALLING:
+            notes.append(
+                f"the best cost was still falling by {100 * fall:.2f} % over the last {window} rounds "
+                f"when the budget of {rounds} rounds ran out: more rounds may find a better route"
+            )
+    annealed = np.asarray(diagnostics.best_S)[-1, problem_index] if diagnostics.best_S is not None else np.inf
+    if not np.isfinite(annealed):
+        notes.append(
+            "the annealing found no route it could prove clear of land; the reported route comes from "
+            "the initial routes and the exact finish"
+        )
+    elif final_S < annealed and (annealed - final_S) / max(abs(final_S), 1e-12) > FINISH_GAP:
+        notes.append(
+            f"the exact finish lowered the annealed best by {100 * (annealed - final_S) / abs(final_S):.1f} %: "
+            "the annealing had not settled; more rounds or steps may find a better route"
+        )
+    return notes

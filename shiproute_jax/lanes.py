@@ -28,7 +28,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .kernel.tempering import Ladder, RoundStats
+from .kernel.ladder import Ladder
+from .kernel.tempering import RoundStats
 
 COMPACTION_MODES = ("auto", "always", "never")
 

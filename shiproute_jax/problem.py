@@ -1,4 +1,4 @@
-"""A routing problem as host-side arrays, built from a scenario or from Python objects.
+"""A routing problem as host-side arrays (built by ``loading`` from a scenario or from Python objects).
 
 Data flows one way: scenario file (or Python objects) -> :class:`Problem`
 (fields gridded, obstacles preprocessed once with shapely) -> pure JAX
@@ -8,18 +8,19 @@ kernels -> ``Result``. Nothing here runs inside ``jit``.
 from __future__ import annotations
 
 import dataclasses
-import pathlib
-import warnings
 from dataclasses import dataclass
 from dataclasses import field as dataclass_field
 
 import numpy as np
 
 from .config import OptimiserConfig
-from .errors import IllPosedWarning, InfeasibleProblemError, ShiprouteError
-from .kernel.cost import COMFORT_MODELS, ENSEMBLE_MODES, CostModel, CostParams
-from .kernel.field import Field, field_layout, uniform_field
+from .errors import ShiprouteError
+from .io.longitudes import continuous, convention_low, is_periodic, nearest_turn, reported_longitudes, widen_periodic
+from .io.scenario_types import LimitsSpec, PowerSpec
+from .kernel.cost import ENSEMBLE_MODES, CostModel, CostParams, VoyageParams
+from .kernel.field import Field, field_layout
 from .kernel.geometry import make_geometry
+from .kernel.power import PowerCoefficients
 
 
 @dataclass(frozen=True)
@@ -41,6 +42,12 @@ class Problem:
     ``ensemble`` "mean" the solver minimises the expected cost over the
     members (weighted by ``member_weights``, equal by default); with "worst",
     the largest cost over them; None uses ``field`` alone.
+
+    The voyage (docs/model.md, Power; docs/scenario.md): ``objective`` holds
+    the weights ``(time, comfort, energy)`` of ``[objective]`` (None: the
+    paper's ``alpha``); ``ship.power`` prices energy, ``ship.speed_range``
+    frees each leg's speed; ``arrival_hours`` is the latest arrival (hours
+    after departure) and ``limits`` the weather limits.
     """
 
     geometry: str
@@ -73,6 +80,38 @@ class Problem:
     # so that reported routes read in the user's convention (see io.longitudes).
     reported_low: float | None = None
     given_ends: tuple = ()
+    objective: tuple | None = None  # (w_T, w_C, w_E) of [objective]; None: (alpha, 1 - alpha, 0)
+    arrival_hours: float | None = None  # the latest arrival, hours after departure
+    limits: LimitsSpec = LimitsSpec()
+    # The files the waves (and wind) and the currents came from, as reasons name them (None: inline or from Python).
+    field_origin: str | None = None
+    current_origin: str | None = None
+
+    @property
+    def power(self) -> PowerSpec | None:
+        """The ship's power model, or None (no energy priced)."""
+        return None if self.ship is None else self.ship.power
+
+    @property
+    def speed_range(self) -> tuple[float, float] | None:
+        """``(v_min, v_max)`` kn when each leg's speed is a choice; None: every leg at ``speed``."""
+        return None if self.ship is None else self.ship.speed_range
+
+    @property
+    def free_speed(self) -> bool:
+        return self.speed_range is not None
+
+    @property
+    def plans_voyage(self) -> bool:
+        """The cost prices power, weather limits or a deadline (``CostModel.voyage``)."""
+        return self.power is not None or self.limits.any or self.arrival_hours is not None
+
+    def objective_weights(self, alpha=None) -> tuple[float, float, float]:
+        """``(w_T, w_C, w_E)``: ``[objective]``'s, or the paper's ``(alpha, 1 - alpha, 0)`` (``alpha`` overrides)."""
+        if self.objective is not None and alpha is None:
+            return tuple(float(w) for w in self.objective)
+        alpha = self.alpha if alpha is None else float(alpha)
+        return alpha, 1.0 - alpha, 0.0
 
     @property
     def members(self) -> int:
@@ -113,8 +152,6 @@ class Problem:
         route = np.array(route, dtype=np.float64)
         if self.geometry != "sphere" or self.reported_low is None:
             return route
-        from .io.longitudes import reported_longitudes
-
         route[:, 0] = reported_longitudes(route[:, 0], self.reported_low, [end[0] for end in self.given_ends])
         return route
 
@@ -122,8 +159,6 @@ class Problem:
         """A user's ``route[(n, 2)]`` in the solver's coordinates: on the sphere, longitudes on one turn from the start."""
         route = np.array(route, dtype=np.float64)
         if self.geometry == "sphere" and route.shape[0]:
-            from .io.longitudes import continuous
-
             route[:, 0] = continuous(route[:, 0], float(self.start[0]))
         return route
 
@@ -131,12 +166,14 @@ class Problem:
     def straight_length_nm(self) -> float:
         return float(self.geometry_object.distance_np(self.start, self.end))
 
-    def cost_model(self, exact: bool = False) -> CostModel:
+    def cost_model(self, exact: bool = False, free_speed: bool | None = None) -> CostModel:
         """The static part of the cost (geometry, comfort model, field layout, quadrature, speed model).
 
         ``exact``: the model of the reported cost: arrival times by a
         sequential scan, and a speed-loss model's published direction steps
         (the optimiser uses smoothed steps, so gradients exist).
+        ``free_speed``: read each leg's speed from the route (default: when
+        ``ship.speed_range`` frees them).
         """
         return CostModel(
             geometry=self.geometry_object,
@@ -146,6 +183,10 @@ class Problem:
             ensemble=self.ensemble or "mean",
             speed_loss=self.speed_loss_model(smooth=not exact),
             exact_arrivals=exact,
+            power=self.power is not None,
+            limits=self.limits.any,
+            deadline=self.arrival_hours is not None,
+            free_speed=self.free_speed if free_speed is None else free_speed,
         )
 
     def speed_loss_model(self, smooth: bool = True):
@@ -158,11 +199,18 @@ class Problem:
             loading=self.ship.loading, hull=self.ship.hull, smooth=smooth, has_wind=self.field.has_wind
         )
 
-    def cost_params(self, alpha=None, departure_offset=None, dtype=np.float32, member_weights=None) -> CostParams:
-        """The dynamic numbers of the cost as host arrays (override alpha, departure or member weights)."""
+    def cost_params(
+        self, alpha=None, departure_offset=None, dtype=np.float32, member_weights=None, arrival_hours=None
+    ) -> CostParams:
+        """The dynamic numbers of the cost as host arrays (override alpha, departure, member weights or arrival)."""
         weights = self.weights() if member_weights is None else member_weights
+        time_weight, comfort_weight, _ = self.objective_weights(alpha)
+        if self.objective is None or alpha is not None:
+            # The kernel's own rounding of 1 - alpha, so that both agree to the last bit.
+            comfort_weight = np.asarray(1.0, dtype) - np.asarray(time_weight, dtype)
         return CostParams(
-            alpha=np.asarray(self.alpha if alpha is None else alpha, dtype),
+            time_weight=np.asarray(time_weight, dtype),
+            comfort_weight=np.asarray(comfort_weight, dtype),
             speed=np.asarray(self.speed, dtype),
             Zw=np.asarray(self.Zw, dtype),
             Zv=np.asarray(self.Zv, dtype),
@@ -172,6 +220,29 @@ class Problem:
             member_weights=None if weights is None else np.asarray(weights, dtype),
             land_weight=np.asarray(0.0, dtype),
             ship=self.ship_particulars(dtype),
+            voyage=self.voyage_params(dtype, arrival_hours) if self.plans_voyage else None,
+        )
+
+    def voyage_params(self, dtype=np.float32, arrival_hours=None) -> VoyageParams:
+        """Energy weight, power coefficients, arrival, limits and speed range as arrays (kernel weights zero)."""
+        power = self.power or PowerSpec()
+        low, high = self.speed_range or (self.speed, self.speed)
+        arrival = self.arrival_hours if arrival_hours is None else arrival_hours
+        limits = self.limits
+
+        def value(x, missing=np.inf):
+            return np.asarray(missing if x is None else x, dtype)
+
+        return VoyageParams(
+            energy_weight=value(self.objective_weights()[2]),
+            power=PowerCoefficients(value(power.K_h), value(power.K_a), value(power.A_w), value(power.K_w)),
+            arrival_hours=value(arrival),
+            late_weight=value(0.0),
+            max_wave_height=value(limits.max_wave_height),
+            max_wind=value(limits.max_wind),
+            limit_weight=value(0.0),
+            min_speed=value(low),
+            max_speed=value(high),
         )
 
     def ship_particulars(self, dtype=np.float32):
@@ -192,154 +263,7 @@ class Problem:
         return self.kernel_field().astype(dtype)
 
 
-def create_problem(
-    start,
-    end,
-    *,
-    field=None,
-    wave=None,
-    wind=None,
-    geometry: str = "plane",
-    speed: float = 10.0,
-    alpha: float = 0.5,
-    comfort_model: str = "beam",
-    Zw=None,
-    Zv=None,
-    departure=None,
-    obstacles=None,
-    clearance: float = 0.0,
-    snap: bool = False,
-    spacing: float | None = None,
-    capacity: int = 256,
-    samples_per_leg: int = 4,
-    optimiser: OptimiserConfig | dict | None = None,
-    ensemble=None,
-    member_weights=None,
-) -> Problem:
-    """Build a :class:`Problem` from Python objects (the notebook API).
-
-    ``field`` may be an ``xarray.Dataset``, a NetCDF path or a
-    :class:`~shiproute_jax.field.Field`; or give a uniform ``wave`` (and
-    ``wind``) vector. ``obstacles`` is a list of shapely polygons or a
-    GeoJSON path. For a field with ensemble members, ``ensemble`` chooses
-    what is optimised: "mean" (the expected cost; the default), "worst", or a
-    member index (see :meth:`Problem.with_ensemble`).
-
-    Every argument is checked as the scenario file's key is: a bad value
-    raises a :class:`~shiproute_jax.errors.ShiprouteError` (a ``ValueError``)
-    whose one line names the argument.
-    """
-    from .io import scenario as rules
-
-    where = "create_problem"
-    checked, clearance, snap = _checked_arguments(
-        where, geometry, start, end, speed, alpha, spacing, capacity, samples_per_leg, comfort_model, clearance, snap
-    )
-    departure = rules.to_datetime64(departure, where)
-    grid, offset, member_values = _api_field(field, wave, wind, checked["geometry"], departure, where)
-    problem = Problem(
-        **checked,
-        Zw=np.eye(2) if Zw is None else np.array(rules._matrix(Zw, where, "Zw")),
-        Zv=np.zeros((2, 2)) if Zv is None else np.array(rules._matrix(Zv, where, "Zv")),
-        field=grid,
-        departure_offset_hours=float(offset),
-        departure=departure,
-        optimiser=_optimiser_config(optimiser, where),
-        member_values=member_values,
-    )
-    problem = _chosen_ensemble(_on_one_turn(problem), ensemble, member_weights)
-    problem = _with_obstacles(problem, obstacles, clearance, snap)
-    check_memory(problem)
-    return problem
-
-
-def _with_obstacles(problem: Problem, obstacles, clearance: float, snap: bool) -> Problem:
-    """The problem with ``obstacles`` (shapely polygons or a GeoJSON path) grown and attached; unchanged for None."""
-    if obstacles is None:
-        return problem
-    from .geography.obstacles import attach_obstacles
-
-    return attach_obstacles(problem, obstacles, clearance=clearance, snap=snap)
-
-
-def _checked_arguments(
-    where, geometry, start, end, speed, alpha, spacing, capacity, samples_per_leg, comfort_model, clearance, snap
-):
-    """``create_problem``'s plain arguments checked as the scenario's keys are, in the order of its signature.
-
-    Returns the :class:`Problem` fields they give (a dict), the clearance and ``snap``.
-    """
-    from .io import scenario as rules
-
-    geometry = rules._choice(geometry, rules.GEOMETRIES, where, "geometry")
-    start = np.asarray(rules._point(start, geometry, where, "start"), dtype=np.float64)
-    end = np.asarray(rules._point(end, geometry, where, "end"), dtype=np.float64)
-    speed, alpha, spacing, capacity, samples_per_leg = _checked_numbers(
-        start, end, geometry, speed, alpha, spacing, capacity, samples_per_leg, where
-    )
-    comfort_model = rules._choice(comfort_model, COMFORT_MODELS, where, "comfort_model")
-    clearance = rules._number(
-        clearance, where, "clearance", "a number of nm in [0, 1000]", low=0.0, high=rules.MAX_CLEARANCE_NM
-    )
-    snap = rules._boolean(snap, where, "snap")
-    checked = {
-        "geometry": geometry,
-        "start": start,
-        "end": end,
-        "speed": speed,
-        "alpha": alpha,
-        "comfort_model": comfort_model,
-        "spacing": float(spacing),
-        "capacity": capacity,
-        "samples_per_leg": samples_per_leg,
-    }
-    return checked, clearance, snap
-
-
-def _checked_numbers(start, end, geometry, speed, alpha, spacing, capacity, samples_per_leg, where: str):
-    """``create_problem``'s numbers checked as the scenario's keys are: speed, alpha, spacing, capacity, Q."""
-    from .io import scenario as rules
-
-    length = rules._distinct(tuple(start), tuple(end), geometry, where)
-    speed = rules._speed(speed, where)
-    alpha = rules._alpha(alpha, where)
-    spacing = length / rules.DEFAULT_SPACING_DIVISIONS if spacing is None else rules._spacing(spacing, where, "spacing")
-    capacity = rules._capacity(capacity, where, "capacity")
-    samples_per_leg = rules._samples_per_leg(samples_per_leg, where, "samples_per_leg")
-    rules._check_capacity(length, spacing, capacity, where, names=("capacity", "spacing"))
-    return speed, alpha, spacing, capacity, samples_per_leg
-
-
-def _api_field(field, wave, wind, geometry: str, departure, where: str):
-    """``(Field, departure offset hours, member values)`` from a Dataset, a path, a Field or a uniform wave."""
-    from .io import scenario as rules
-    from .io.field_loading import load_field
-
-    if field is None:
-        if wave is None:
-            raise ShiprouteError(f"{where}: give a field or a uniform wave vector")
-        inline_wind = None if wind is None else rules._inline_wind(wind, where, "wind")
-        return uniform_field(rules._inline_wave(wave, where, "wave"), inline_wind), 0.0, None
-    if isinstance(field, Field):
-        return field, 0.0, None
-    loaded = load_field(field, geometry, departure=departure, origin=str(getattr(field, "name", "field")))
-    return loaded.field, loaded.departure_offset_hours, loaded.member_values
-
-
-def _optimiser_config(optimiser, where: str) -> OptimiserConfig:
-    """The optimiser's settings from None, a dict of settings or an :class:`OptimiserConfig`."""
-    if optimiser is None:
-        return OptimiserConfig()
-    if isinstance(optimiser, OptimiserConfig):
-        return optimiser
-    if isinstance(optimiser, dict):
-        return OptimiserConfig.from_table(optimiser, where)
-    raise ShiprouteError(
-        f"{where}: optimiser must be an OptimiserConfig or a dict of settings, got {type(optimiser).__name__}"
-    )
-
-
-def _on_one_turn(problem: Problem) -> Problem:
+def on_one_turn(problem: Problem) -> Problem:
     """On the sphere, the problem's longitudes on one turn (see :mod:`shiproute_jax.io.longitudes`).
 
     The start moves into the field's convention, the end to within 180
@@ -350,7 +274,6 @@ def _on_one_turn(problem: Problem) -> Problem:
     if problem.geometry != "sphere":
         return problem
     from .io.field_loading import wrap_longitude
-    from .io.longitudes import convention_low, nearest_turn
 
     given = (tuple(map(float, problem.start)), tuple(map(float, problem.end)))
     start_lon = wrap_longitude(float(problem.start[0]), problem.field)
@@ -377,8 +300,6 @@ def _widened(field: Field, member_values, low: float, high: float):
 
     Only a field that goes round the globe is widened.
     """
-    from .io.longitudes import is_periodic, widen_periodic
-
     if not is_periodic(field.x):
         return field, member_values
     axis, columns = widen_periodic(field.x, low, high)
@@ -413,186 +334,15 @@ def with_ensemble(problem: Problem, mode, weights=None, origin: str | None = Non
         raise ShiprouteError(f"{where}ensemble = {mode!r} needs a field with a member (or number) dimension")
     if weights is not None:
         weights = np.asarray(weights, dtype=np.float64).reshape(-1)
-        if weights.shape != (members,) or not np.all(np.isfinite(weights)) or np.any(weights < 0) or weights.sum() <= 0:
+        if weights.shape != (members,) or not np.all(np.isfinite(weights)) or np.any(weights < 0) or weights.max() <= 0:
             raise ShiprouteError(f"{where}member weights must be {members} non-negative numbers, not all zero")
+        weights = weights / weights.max()  # first: a sum of weights near the float maximum would overflow
         weights = weights / weights.sum()
     return problem.replace(ensemble=mode, member_weights=weights)
 
 
-def _chosen_ensemble(problem: Problem, mode, weights, origin: str | None = None) -> Problem:
+def chosen_ensemble(problem: Problem, mode, weights, origin: str | None = None) -> Problem:
     """The ensemble objective a user asked for; none asked for means the expected cost when the field has members."""
     if problem.member_values is None and mode is None:
         return problem
     return with_ensemble(problem, "mean" if mode is None else mode, weights, origin=origin)
-
-
-def problem_from_scenario(scenario) -> Problem:
-    """Build a :class:`Problem` from a parsed ``scenario.Scenario``."""
-    from .io.field_loading import field_from_spec
-
-    loaded = field_from_spec(
-        scenario.field, scenario.geometry, scenario.departure, scenario.start, scenario.end, scenario.source
-    )
-    optimiser = (
-        scenario.optimiser
-        if isinstance(scenario.optimiser, OptimiserConfig)
-        else OptimiserConfig.from_table(dict(scenario.optimiser), scenario.source)
-    )
-    problem = Problem(
-        geometry=scenario.geometry,
-        start=np.asarray(scenario.start, dtype=np.float64),
-        end=np.asarray(scenario.end, dtype=np.float64),
-        speed=float(scenario.speed),
-        alpha=float(scenario.alpha),
-        comfort_model=scenario.comfort_model,
-        Zw=np.asarray(scenario.Zw, dtype=np.float64),
-        Zv=np.asarray(scenario.Zv, dtype=np.float64),
-        field=loaded.field,
-        departure_offset_hours=float(loaded.departure_offset_hours),
-        departure=scenario.departure,
-        spacing=float(scenario.spacing),
-        capacity=int(scenario.capacity),
-        samples_per_leg=int(scenario.samples_per_leg),
-        current=loaded.current,
-        ship=scenario.ship,
-        optimiser=optimiser,
-        source=scenario.source,
-        member_values=loaded.member_values,
-    )
-    problem = _chosen_ensemble(
-        _on_one_turn(problem), scenario.field.ensemble, scenario.field.member_weights, origin=scenario.source
-    )
-    if scenario.obstacles is not None:
-        from .geography.obstacles import attach_obstacles, obstacles_from_spec
-
-        spec = scenario.obstacles
-        polygons = obstacles_from_spec(spec, scenario.source)
-        file = str(spec.file) if spec.file is not None else f"the shipped {spec.builtin} coastline"
-        problem = attach_obstacles(
-            problem, polygons, clearance=spec.clearance, snap=spec.snap, origin=scenario.source, file=file
-        )
-    check_memory(problem)
-    return problem
-
-
-def load_problem(path) -> Problem:
-    """Parse the scenario TOML at ``path`` and build its :class:`Problem`."""
-    from .io.scenario import load_scenario
-
-    return problem_from_scenario(load_scenario(pathlib.Path(path)))
-
-
-# Measured on CPU (one chain, Q = 4, padded to 2.5 times the route): about 2.6 kB per waypoint per chain.
-BYTES_PER_WAYPOINT_CHAIN = 2600
-
-
-def available_memory_bytes() -> int | None:
-    """Memory the system can still give this process (Linux MemAvailable), or None where unknown."""
-    try:
-        with open("/proc/meminfo", encoding="ascii") as handle:
-            for line in handle:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        return None
-    return None
-
-
-def check_memory(problem: Problem, available: int | None = None) -> None:
-    """Refuse, before any array is made, a problem whose chains would not fit in memory.
-
-    The estimate counts every chain (temperatures x replicas x initial
-    routes) holding the straight route's waypoints; detours need more, so it
-    is a lower bound of what the solve will take.
-    """
-    needed, _ = waypoints_of(problem, np.stack([problem.start, problem.end]))
-    opt = problem.optimiser
-    seeds = 1 + (opt.corridors + opt.bypass_families if problem.obstacles else 0)
-    chains = opt.temperatures * opt.replicas * seeds
-    estimate = float(BYTES_PER_WAYPOINT_CHAIN) * needed * chains
-    available = available_memory_bytes() if available is None else available
-    if available is None or estimate <= available:
-        return
-    raise InfeasibleProblemError(
-        f"{problem.source}: the route needs {needed:,} waypoints at waypoints.spacing = {problem.spacing:g} nm, and the "
-        f"optimiser's {chains} chains would take about {estimate / 1e9:.3g} GB of memory, more than the "
-        f"{available / 1e9:.3g} GB available (raise waypoints.spacing, or lower optimiser.temperatures or replicas)"
-    )
-
-
-def waypoints_of(problem: Problem, polyline, spacing: float | None = None) -> tuple[int, float]:
-    """Waypoints ``polyline`` needs once split at ``spacing`` (default: the problem's), and its length in nm.
-
-    The split is the one ``kernel.route.densify`` makes.
-    """
-    line = np.asarray(polyline, dtype=np.float64)
-    legs = np.asarray(problem.geometry_object.distance_np(line[:-1], line[1:]), dtype=np.float64)
-    pieces = np.maximum(1.0, np.ceil(legs / (spacing or problem.spacing) - 1e-9))
-    return int(min(np.sum(pieces), 2.0**62)) + 1, float(np.sum(legs))
-
-
-# An initial route too long for the capacity at the spacing is split more
-# coarsely, up to this many spacings per leg: still below the kernel's split
-# limit of 2 L_d, so the annealer takes it as it is. (Seen: at alpha 0.3 on
-# the demo, every lattice corridor runs 900 nm through the islands and needs
-# 129 waypoints at 10 nm, one more than the capacity of 128; dropping them left
-# only the bypass families, and a route 18 % dearer: S 40.47 against 33.14.)
-COARSEST_SEED_SPACING = 1.875
-SEED_SPACING_STEPS = 8
-
-
-def seed_spacing(problem: Problem, polyline) -> float | None:
-    """The waypoint spacing an initial route is split at: the problem's, coarser if it must, None if it cannot fit.
-
-    The first of ``spacing * (1 + k / 8)``, k = 0 .. 7, at which the route fits
-    ``waypoints.capacity``.
-    """
-    for k in range(SEED_SPACING_STEPS):
-        spacing = problem.spacing * (1.0 + k * (COARSEST_SEED_SPACING - 1.0) / (SEED_SPACING_STEPS - 1))
-        if waypoints_of(problem, polyline, spacing)[0] <= problem.capacity:
-            return spacing
-    return None
-
-
-def routes_within_capacity(problem: Problem, polylines) -> list[int]:
-    """Indices of the initial ``polylines`` that fit ``waypoints.capacity`` (:func:`seed_spacing`), before any array is made.
-
-    When none fits (a detour round an obstacle far longer than the straight
-    line, such as a wall across the whole sea), the error says how long the
-    shortest one is, how many waypoints it needs, and what to change.
-    """
-    fitting = [i for i, line in enumerate(polylines) if seed_spacing(problem, line) is not None]
-    if fitting or not polylines:
-        return fitting
-    counted = [waypoints_of(problem, line) for line in polylines]
-    needed, length = min(counted)
-    ratio = length / max(problem.straight_length_nm, 1e-300)
-    raise InfeasibleProblemError(
-        f"{problem.source}: the shortest way found round the obstacles is {length:,.6g} nm, {ratio:,.3g} times the "
-        f"straight line; at waypoints.spacing = {problem.spacing:g} nm it needs {needed:,} waypoints, more than "
-        f"waypoints.capacity = {problem.capacity} (raise waypoints.capacity or waypoints.spacing, or check the "
-        "obstacles: one may wall the voyage off)"
-    )
-
-
-def linear_ill_posed(problem: Problem) -> bool:
-    """True when, for the linear model, some leg can have negative cost (docs/model.md, Comfort models)."""
-    if problem.comfort_model != "linear" or problem.alpha >= 1.0:
-        return False
-    values = problem.kernel_field().values
-    z = values[..., 0:2] @ problem.Zw
-    if values.shape[-1] == 4:
-        z = z + values[..., 2:4] @ problem.Zv
-    z_max = float(np.max(np.hypot(z[..., 0], z[..., 1])))
-    return (1.0 - problem.alpha) * z_max > problem.alpha / problem.speed
-
-
-def warn_if_ill_posed(problem: Problem) -> list[str]:
-    if not linear_ill_posed(problem):
-        return []
-    message = (
-        "linear comfort model: (1-alpha)|z| exceeds alpha/u somewhere, so a leg can cost less than nothing; "
-        "in a field with curl the cost may be unbounded below (loops). The result is the best route found, not a proven optimum."
-    )
-    warnings.warn(message, IllPosedWarning, stacklevel=2)
-    return [message]

@@ -88,8 +88,9 @@ def study_initial_routes(problem, pairs, progress: bool = False) -> list[list[Se
     families = family_seeds(problem, problem.optimiser.bypass_families)
     families = [seed for seed in families if _inside_field(problem, seed.polyline)]
     own, shared = [], []
-    for alpha, departure in items_bar(pairs, progress, "corridors", "problem"):
-        corridors = search.corridors(problem.optimiser.corridors, float(alpha), float(departure))
+    for alpha, departure, *arrival in items_bar(pairs, progress, "corridors", "problem"):
+        arrival = arrival[0] if arrival else problem.arrival_hours
+        corridors = search.corridors(problem.optimiser.corridors, alpha, float(departure), arrival)
         corridors = [seed for seed in corridors if _inside_field(problem, seed.polyline)]
         fitting = _within_capacity(problem, corridors + families)  # as alone: an error only if none fits
         own.append([seed for seed in fitting if seed.origin == "corridor"])
@@ -119,16 +120,16 @@ def items_bar(items: list, progress: bool, desc: str, unit: str):
 
 def _within_capacity(problem, seeds: list[Seed]) -> list[Seed]:
     """The seeds that fit ``waypoints.capacity``; none fitting (a detour round a wall) is one clear error."""
-    from .problem import routes_within_capacity
+    from .problem_checks import routes_within_capacity
 
     return [seeds[i] for i in routes_within_capacity(problem, [seed.polyline for seed in seeds])]
 
 
 def corridor_seeds(problem, count: int) -> list[Seed]:
-    """Up to ``count`` diverse corridors of the lattice search at the problem's alpha and departure, cheapest first."""
+    """Up to ``count`` diverse corridors of the lattice search at the problem's objective and departure, cheapest first."""
     if count <= 0:
         return []
-    return CorridorSearch(problem).corridors(count, problem.alpha, problem.departure_offset_hours)
+    return CorridorSearch(problem).corridors(count, None, problem.departure_offset_hours, problem.arrival_hours)
 
 
 class CorridorSearch:
@@ -151,21 +152,24 @@ class CorridorSearch:
         self.search = _lattice_searcher(problem, lattice, source, self.target) if usable else None
         self.width = max(3.0 * lattice.cell_nm, 0.03 * problem.straight_length_nm)
 
-    def corridors(self, count: int, alpha: float, departure: float) -> list[Seed]:
+    def corridors(self, count: int, alpha, departure: float, arrival=None) -> list[Seed]:
         """Up to ``count`` diverse corridors at cost weight ``alpha`` and ``departure`` (offset on the field's time axis).
 
-        Each further corridor comes from the same search with a mild penalty on
-        the nodes near those found so far.
+        ``alpha`` None weighs the problem's own objective; ``arrival`` (hours
+        after departure, or None) sets the speed the search sails at when the
+        speeds are free. Each further corridor comes from the same search with
+        a mild penalty on the nodes near those found so far.
         """
         problem, lattice = self.problem, self.lattice
         if count <= 0 or self.search is None:
             return []
         penalty = np.zeros(lattice.points.shape[0], np.float32)
-        weights, seeds, paths = search_alphas(alpha), [], []
+        speed = search_speed(problem, arrival)
+        weights, seeds, paths = search_weights(problem, alpha, speed, arrival), [], []
         for _ in range(count):
             parent = None
             while weights and parent is None:
-                parent = self.search(weights[0], float(departure), penalty)
+                parent = self.search(weights[0], float(departure), penalty, speed)
                 if parent is None:
                     del weights[0]  # the end is unreachable in the forecast's time: weigh time more
             if parent is None:
@@ -185,8 +189,11 @@ class CorridorSearch:
         return seeds
 
 
+SEARCH_LIMIT_NM = 100.0
+
+
 def _lattice_searcher(problem, lattice, source: int, target: int):
-    """``search(alpha, departure, penalty)``: the parents of a lattice search, None if the end is unreachable."""
+    """``search(weights, departure, penalty, speed)``: the parents of a lattice search, None if the end is unreachable."""
     # Edges are priced with fewer pieces than the route (they are short, and a
     # corridor is refined exactly later): half the search's cost.
     model = dataclasses.replace(
@@ -200,17 +207,68 @@ def _lattice_searcher(problem, lattice, source: int, target: int):
     lengths = np.asarray(edges.length)[lattice.neighbours >= 0]
     shortest = float(lengths.min()) if lengths.size else 0.0
 
-    def search(alpha: float, departure: float, penalty):
-        min_edge = alpha * shortest / problem.speed if problem.comfort_model == "beam" else 0.0
+    def search(weights, departure: float, penalty, speed: float):
+        time_weight, comfort_weight, energy_weight = weights
+        min_edge = time_weight * shortest / speed if problem.comfort_model == "beam" else 0.0
+        # A nm above a weather limit (relative excess) costs a hundred nm of the search's own price.
+        calm = calm_power_kw(problem, speed) if problem.power is not None else 0.0
+        limit_weight = SEARCH_LIMIT_NM * max(time_weight + energy_weight * calm / 1000.0, 1e-6) / speed
+        dtype = params.time_weight.dtype
+        time_weight = jnp.asarray(time_weight, dtype)
+        # The paper's weights as the kernel rounds them: 1 - alpha in float32.
+        comfort_weight = jnp.asarray(1.0, dtype) - time_weight if comfort_weight is None else comfort_weight
         weighted = params._replace(
-            alpha=jnp.asarray(alpha, params.alpha.dtype), departure_offset=jnp.asarray(departure, params.alpha.dtype)
+            time_weight=time_weight,
+            comfort_weight=jnp.asarray(comfort_weight, dtype),
+            departure_offset=jnp.asarray(departure, dtype),
+            speed=jnp.asarray(speed, dtype),
         )
+        if weighted.voyage is not None:
+            voyage = weighted.voyage._replace(
+                energy_weight=jnp.asarray(energy_weight, dtype), limit_weight=jnp.asarray(limit_weight, dtype)
+            )
+            weighted = weighted._replace(voyage=voyage)
         labels = lattice_search(
             edges, neighbours, source, target, jnp.asarray(penalty), np.float32(0.999 * min_edge), weighted, field, model
         )  # fmt: skip
         return np.asarray(labels.parent) if np.isfinite(float(labels.cost[target])) else None
 
     return search
+
+
+def search_speed(problem, arrival) -> float:
+    """The speed the lattice search sails at: the scenario's, or with free speeds and an arrival time the one
+    constant speed that meets it on the straight line (within the speed range)."""
+    if not problem.free_speed or arrival is None:
+        return float(problem.speed)
+    low, high = problem.speed_range
+    return float(np.clip(problem.straight_length_nm / arrival, low, high))
+
+
+def search_weights(problem, alpha, speed: float, arrival) -> list[tuple]:
+    """The ``(time, comfort, energy)`` weights the lattice search tries in turn (a comfort of None: ``1 - time``).
+
+    The paper's objective (or a study's alpha): :func:`search_alphas`. Any
+    other: the problem's own weights, then time alone. With an arrival time
+    and an energy weight, time is priced at what arriving by the deadline
+    costs: the search sails at one speed, but a longer route must then be
+    sailed faster, and energy grows as the cube of speed, so every extra hour
+    at the search's speed costs about twice the energy an hour takes (the
+    speeds themselves are chosen later, by the annealing and the finish).
+    """
+    if problem.objective is None or alpha is not None:
+        return [(a, None, 0.0) for a in search_alphas(problem.alpha if alpha is None else alpha)]
+    time_weight, comfort_weight, energy_weight = problem.objective_weights()
+    if arrival is not None and problem.power is not None and energy_weight > 0:
+        time_weight += 2.0 * energy_weight * calm_power_kw(problem, speed) / 1000.0
+    return [(time_weight, comfort_weight, energy_weight), (1.0, 0.0, 0.0)]
+
+
+def calm_power_kw(problem, speed_knots: float) -> float:
+    """The ship's power in calm sea and air at ``speed_knots`` (its power model's first term)."""
+    from .kernel.power import MS_PER_KNOT
+
+    return float(problem.power.K_h * (speed_knots * MS_PER_KNOT) ** 3)
 
 
 SEARCH_ALPHA_STEPS = 2  # weights halfway to time alone before time alone
@@ -254,7 +312,7 @@ def bow_seeds(problem, direct: Seed) -> list[Seed]:
     """
     if not _sea_varies(problem.kernel_field()):
         return []
-    from .solver import evaluate_exact
+    from .evaluation import evaluate_exact
 
     ends = problem.route_on_turn(np.array([problem.start, problem.end]))
     bows = [
@@ -262,7 +320,7 @@ def bow_seeds(problem, direct: Seed) -> list[Seed]:
         for depth in BOW_DEPTHS
         for side in (1.0, -1.0)
     ]
-    from .problem import seed_spacing
+    from .problem_checks import seed_spacing
 
     bows = [bow for bow in bows if _inside_field(problem, bow.polyline)]
     bows = [bow for bow in bows if seed_spacing(problem, bow.polyline) is not None]
@@ -338,7 +396,7 @@ def densified(problem, seeds: list[Seed]) -> list[np.ndarray]:
 
 def densify_polyline(problem, polyline) -> np.ndarray:
     """One initial polyline split at its :func:`~shiproute_jax.problem.seed_spacing` (the problem's if it cannot fit)."""
-    from .problem import seed_spacing
+    from .problem_checks import seed_spacing
 
     spacing = seed_spacing(problem, polyline) or problem.spacing
     return densify(polyline, spacing, problem.geometry_object)

@@ -15,23 +15,22 @@ repeated, every departure inside the forecast's time range.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from dataclasses import field as dataclass_field
 
 import numpy as np
 
+from .annealing import run_batch
+from .batch import starting_speeds, working_capacity
 from .errors import InfeasibleProblemError, ShiprouteError
+from .evaluation import best_exact, evaluate_exact, preference
+from .finishing import FINISH_CANDIDATES, tighten_best
+from .io.validate import describe_departure
+from .memory import available_memory_bytes, fixed_bytes, format_bytes, problem_bytes, study_memory_bytes
+from .neighbours import borrow_from_neighbours
 from .problem import Problem
+from .problem_checks import check_arrival, check_endpoints
 from .seeding import densify_polyline, items_bar, study_initial_routes
-from .solver import (
-    FINISH_CANDIDATES,
-    best_exact,
-    check_endpoints,
-    evaluate_exact,
-    preference,
-    run_batch,
-    tighten_best,
-)
 
 
 @dataclass
@@ -56,6 +55,9 @@ class StudyEntry:
     converged_round: int | None = None
     proposals: int = 0
     borrowed_from: int | None = None  # the neighbouring entry whose route this is, when it was cheaper here
+    arrival_hours: float | None = None  # the latest arrival, hours after departure (an arrival axis, or the scenario's)
+    speeds: np.ndarray | None = None  # (n - 1,) each leg's speed through the water, when the speeds are free
+    reasons: list = dataclass_field(default_factory=list)  # why the route is infeasible, when it is
 
     def to_json(self) -> dict:
         extra = {}
@@ -63,6 +65,12 @@ class StudyEntry:
             extra["member"] = int(self.member)
         if self.member_S is not None:
             extra["member_S"] = [float(v) for v in self.member_S]
+        if self.arrival_hours is not None:
+            extra["arrival_hours"] = float(self.arrival_hours)
+        if self.speeds is not None:
+            extra["speeds_kn"] = [float(v) for v in self.speeds]
+        if not self.feasible:
+            extra["reasons"] = [str(reason) for reason in self.reasons]
         return {
             "alpha": float(self.alpha),
             **extra,
@@ -88,15 +96,21 @@ class StudyAxes:
     alphas: list | None = None
     departure_hours: list | None = None
     members: list | None = None
+    arrival_hours: list | None = None  # hours after departure
 
     def present(self) -> list[str]:
-        names = (("alpha", self.alphas), ("departure", self.departure_hours), ("member", self.members))
+        names = (
+            ("alpha", self.alphas),
+            ("departure", self.departure_hours),
+            ("member", self.members),
+            ("arrival", self.arrival_hours),
+        )
         return [name for name, values in names if values is not None]
 
 
 @dataclass
 class Study:
-    """Entries in axis order (alpha outermost, then departure, then member), and what the study cost."""
+    """Entries in axis order (alpha outermost, then departure, then member, then arrival), and what the study cost."""
 
     entries: list
     wall_seconds: float
@@ -140,17 +154,26 @@ def check_departures(problem: Problem, departure_hours) -> None:
     for hours in departure_hours:
         if not first <= hours <= last:
             raise InfeasibleProblemError(
-                f"{problem.source}: departure {describe_departure(problem, hours)} lies outside the forecast's time "
-                f"range ({describe_departure(problem, first)} to {describe_departure(problem, last)})"
+                f"{problem.source}: departure {describe_departure(problem.departure, hours)} lies outside the forecast's time "
+                f"range ({describe_departure(problem.departure, first)} to {describe_departure(problem.departure, last)})"
             )
 
 
-def describe_departure(problem: Problem, hours: float) -> str:
-    """A departure ``hours`` after the scenario's, as a date-time when the scenario has one."""
-    if problem.departure is None:
-        return f"{hours:+g} h"
-    moment = problem.departure + np.timedelta64(int(round(hours * 3600.0)), "s")
-    return str(moment.astype("datetime64[m]"))
+def check_arrivals(problem: Problem, arrival_hours, departure_hours) -> None:
+    """Refuse an arrival that is not after departure, or that lies beyond the forecast from the latest departure."""
+    for hours in arrival_hours:
+        if not hours > 0:
+            raise ShiprouteError(f"{problem.source}: arrival {hours:g} h after departure is not after departure")
+    field = problem.field
+    if field.steady:
+        return
+    last = float(field.hours[-1]) - problem.departure_offset_hours - max(departure_hours)
+    late = [hours for hours in arrival_hours if hours > last + 1e-9]
+    if late:
+        raise InfeasibleProblemError(
+            f"{problem.source}: arrival {late[0]:g} h after departure lies beyond the forecast, whose last step is "
+            f"{last:g} h after the latest departure of the study"
+        )
 
 
 # --------------------------------------------------------------------------
@@ -162,6 +185,7 @@ def run_study(
     alphas=None,
     departure_hours=None,
     members=None,
+    arrival_hours=None,
     seed=None,
     progress=False,
     memory_limit: int | None = None,
@@ -171,9 +195,11 @@ def run_study(
 ) -> Study:
     """Solve every (alpha, departure, member) of the given axes in one compiled batch.
 
-    ``alphas``: cost weights in [0, 1]; ``departure_hours``: hours after the
-    scenario's departure; ``members``: ensemble member indices, each optimised
-    alone. An axis left None is not studied (the scenario's value holds).
+    ``alphas``: cost weights in [0, 1] (the paper's objective only);
+    ``departure_hours``: hours after the scenario's departure; ``members``:
+    ensemble member indices, each optimised alone; ``arrival_hours``: the
+    latest arrival, hours after each departure (the energy against passage
+    time curve). An axis left None is not studied (the scenario's value holds).
     ``memory_limit`` (bytes, default: the machine's available memory): a study
     whose estimate (:func:`study_memory_bytes`) exceeds it runs in chunks of
     one compiled shape (:func:`chunk_size`), with a progress bar over them;
@@ -194,9 +220,17 @@ def run_study(
         if departure_hours is None
         else check_axis("departure", [float(h) for h in departure_hours]),
         members=None if members is None else check_axis("member", [int(m) for m in members]),
+        arrival_hours=None if arrival_hours is None else check_axis("arrival", [float(h) for h in arrival_hours]),
     )
+    if axes.alphas is not None and problem.objective is not None:
+        raise ShiprouteError(
+            f"{problem.source}: an alpha axis weighs time against comfort as the paper does, "
+            "but the scenario sets [objective]; study an arrival or departure axis instead"
+        )
     if axes.departure_hours is not None:
         check_departures(problem, axes.departure_hours)
+    if axes.arrival_hours is not None:
+        check_arrivals(problem, axes.arrival_hours, axes.departure_hours or [0.0])
     if axes.members is not None:
         problem = _single_members(problem, axes.members)
     return _study(problem, axes, seed, progress, memory_limit, (budgets, compaction), finish)
@@ -239,14 +273,16 @@ def _study(
 ) -> Study:
     wall = time.perf_counter()
     check_endpoints(problem)
+    check_arrival(problem, axes.arrival_hours)
     base = problem.departure_offset_hours
     departures = [base + h for h in axes.departure_hours] if axes.departure_hours is not None else [base]
     weightings = None if axes.members is None else [np.eye(problem.members)[m] for m in axes.members]
     combos = [
-        (a, d, w)
-        for a in axes.alphas or [problem.alpha]
+        (a, d, w, arrival)
+        for a in axes.alphas or [problem.alpha if problem.objective is None else None]
         for d in departures
         for w in range(1 if weightings is None else len(weightings))
+        for arrival in axes.arrival_hours or [problem.arrival_hours]
     ]
     names, initial = _seeded(problem, combos, progress)
     setup = _Setup(
@@ -269,18 +305,23 @@ def _study(
         evaluations += outcome.evaluations
         diagnostics = diagnostics or outcome.diagnostics
     members = 1 if setup.weightings is None else len(setup.weightings)
-    _borrow_from_neighbours(
-        setup, entries, combos, (len(combos) // (len(departures) * members), len(departures), members)
-    )
+    arrivals = len(axes.arrival_hours or [None])
+    alphas = len(combos) // (len(departures) * members * arrivals)
+    borrow_from_neighbours(problem, entries, combos, (alphas, len(departures), members, arrivals), weightings)
     return Study(entries, time.perf_counter() - wall, evaluations, diagnostics, axes, chunks=len(starts))
 
 
 def _seeded(problem: Problem, combos: list, progress: bool) -> tuple[list, list]:
     """Per initial route, its name and polyline for each combination (``seeding.study_initial_routes``)."""
-    pairs = list(dict.fromkeys((a, d) for a, d, _ in combos))
+
+    # An arrival sets the corridors' search speed only when the speeds are free.
+    def key(combo):
+        return combo[0], combo[1], combo[3] if problem.free_speed else problem.arrival_hours
+
+    pairs = list(dict.fromkeys(key(combo) for combo in combos))
     seeds = dict(zip(pairs, study_initial_routes(problem, pairs, progress)))
     dense = {}  # by seed object: a seed shared by several combinations is split once
-    per_combo = [seeds[a, d] for a, d, _ in combos]
+    per_combo = [seeds[key(combo)] for combo in combos]
     names = [[row[r].name for row in per_combo] for r in range(len(per_combo[0]))]
     initial = [
         [dense.setdefault(id(row[r]), densify_polyline(problem, row[r].polyline)) for row in per_combo]
@@ -316,76 +357,21 @@ def _run_chunk(setup: _Setup, combos: list, start: int, size: int, progress: boo
 
 
 STUDY_FINISH_CANDIDATES = FINISH_CANDIDATES + 1  # per problem, as many polished against the exact coast as solve
-NEIGHBOUR_PASSES = 4  # passes of borrowing; a good route travels one step along an axis per pass
-
-
-def _borrow_from_neighbours(setup: _Setup, entries: list, combos: list, shape: tuple) -> None:
-    """Each entry takes its neighbours' routes along every axis when one of them is cheaper for it.
-
-    Neighbouring problems of a study (the next alpha, departure or member) have
-    nearly the same optimum, so a chain that got stuck (seen: 6 of 1024 beam
-    alphas, up to 74 % above the closed form while their neighbours were
-    within 1e-4) is repaired by re-pricing the neighbours' routes exactly,
-    with its own alpha, departure and member. Repeated passes carry a route
-    along an axis. A borrowed route keeps the neighbour's family and says
-    where it came from (``borrowed_from``).
-    """
-    strides = [shape[1] * shape[2], shape[2], 1]
-    # A neighbour's route is priced again only once it has changed: the entry
-    # itself can only have become cheaper since, so an unchanged neighbour
-    # that did not beat it still would not.
-    version = [0] * len(entries)
-    priced = {}
-    for _ in range(NEIGHBOUR_PASSES):
-        changed = False
-        for i in range(len(entries)):
-            where = np.unravel_index(i, shape)
-            for axis, stride in enumerate(strides):
-                for step in (-1, 1):
-                    j = i + step * stride
-                    if 0 <= where[axis] + step < shape[axis] and priced.get((i, j)) != version[j]:
-                        priced[i, j] = version[j]
-                        if _borrow(setup, entries, combos, i, j):
-                            version[i] += 1
-                            changed = True
-        if not changed:
-            return
-
-
-def _borrow(setup: _Setup, entries: list, combos: list, i: int, j: int) -> bool:
-    """Entry ``i`` takes entry ``j``'s route when it is cheaper for ``i``'s problem; whether it did."""
-    alpha, departure, w = combos[i]
-    weights = None if setup.weightings is None else setup.weightings[w]
-    cost = evaluate_exact(
-        setup.problem, entries[j].route, alpha=alpha, departure_offset=departure, member_weights=weights
-    )
-    mine = entries[i]
-    better = cost.feasible and not mine.feasible
-    if not better and not (cost.feasible == mine.feasible and cost.S < mine.cost["S"] - 1e-9 * abs(mine.cost["S"])):
-        return False
-    entries[i] = replace(
-        mine,
-        route=cost.route,
-        eta_hours=cost.eta_hours,
-        cost=cost.cost_dict(),
-        feasible=cost.feasible,
-        family=entries[j].family,
-        member_S=None if cost.member_S is None else list(cost.member_S),
-        borrowed_from=j,
-    )
-    return True
 
 
 def _entry(setup: _Setup, outcome, index: int, n_combos: int, combo, index_in_study: int) -> StudyEntry:
     """The best family's exact route for combination ``index`` of the batch (problems are route-major)."""
-    alpha, departure, w = combo
+    alpha, departure, w, arrival = combo
     problem, axes, families = setup.problem, setup.axes, setup.families
     weights = None if setup.weightings is None else setup.weightings[w]
-    options = dict(alpha=alpha, departure_offset=departure, member_weights=weights)
+    options = dict(alpha=alpha, departure_offset=departure, member_weights=weights, arrival_hours=arrival)
     pool = []  # per family: its annealed best, then its initial route
     for r in range(len(families)):
-        pool.append(best_exact(problem, outcome.candidates[r * n_combos + index], **options))
-        pool.append(evaluate_exact(problem, setup.initial[r][index_in_study], **options))
+        p = r * n_combos + index
+        pool.append(best_exact(problem, outcome.candidates[p], outcome.candidate_speeds[p], **options))
+        start = setup.initial[r][index_in_study]
+        start_speeds = starting_speeds(problem, start, arrival, start.shape[0])[:-1]
+        pool.append(evaluate_exact(problem, start, speeds=start_speeds, **options))
     if setup.finish:
         # As solve finishes its seeds: the best few of both polished against
         # the exact coast (the kernel's land test is conservative near a coast),
@@ -400,7 +386,7 @@ def _entry(setup: _Setup, outcome, index: int, n_combos: int, combo, index_in_st
     r = best // 2
     p, cost, name = r * n_combos + index, pool[best], families[r][index_in_study]
     return StudyEntry(
-        alpha,
+        problem.alpha if alpha is None else alpha,
         departure,
         cost.route,
         cost.eta_hours,
@@ -411,6 +397,9 @@ def _entry(setup: _Setup, outcome, index: int, n_combos: int, combo, index_in_st
         member_S=None if cost.member_S is None else list(cost.member_S),
         converged_round=None if outcome.converged_round[p] < 0 else int(outcome.converged_round[p]),
         proposals=int(sum(outcome.problem_proposals[r * n_combos + index] for r in range(len(families)))),
+        arrival_hours=arrival,
+        speeds=cost.speeds if problem.free_speed else None,
+        reasons=list(cost.reasons),
     )
 
 
@@ -422,6 +411,11 @@ def sweep_alpha(problem: Problem, alphas, seed=None, progress=False) -> Study:
 def sweep_departure(problem: Problem, departure_hours, seed=None, progress=False) -> Study:
     """Solve ``problem`` for departures ``departure_hours`` after the scenario's, in one batch."""
     return run_study(problem, departure_hours=departure_hours, seed=seed, progress=progress)
+
+
+def sweep_arrival(problem: Problem, arrival_hours, seed=None, progress=False) -> Study:
+    """Solve ``problem`` for every latest arrival (hours after departure) in one batch: energy against passage time."""
+    return run_study(problem, arrival_hours=arrival_hours, seed=seed, progress=progress)
 
 
 def sweep_members(problem: Problem, members=None, seed=None, progress=False) -> Study:
@@ -440,16 +434,6 @@ def sweep_members(problem: Problem, members=None, seed=None, progress=False) -> 
 # --------------------------------------------------------------------------
 # Memory
 
-# Floats held per waypoint slot of one chain: its route, its best route and
-# per-leg facts (lengths, tangents, times, shortfall), plus the working copies
-# of a round (proposal, pieces, samples), which scale with Q pieces x M members.
-# Calibrated on the beam study (benchmarks/RESULTS.md): 1024 problems of 64
-# waypoints at 8 levels peaked at 1171 MiB, about 0.56 MiB per problem.
-_FLOATS_PER_WAYPOINT = 72
-_FLOATS_PER_PIECE = 48
-# The JAX runtime, compiled rounds and host-side results, measured (bytes).
-_BASELINE_BYTES = 600 * 2**20
-
 
 def chunk_size(problem: Problem, initial: list, combinations: int, limit: int | None) -> int:
     """Combinations per batch so that the memory estimate stays within ``limit`` (default: the available memory).
@@ -458,10 +442,8 @@ def chunk_size(problem: Problem, initial: list, combinations: int, limit: int | 
     shape, so one compilation serves all). A study whose single combination
     (every initial route of it) exceeds the limit is refused, naming both.
     """
-    from .solver import working_capacity
-
     capacity = working_capacity(problem, [route.shape[0] for route in initial])
-    limit = available_memory_bytes() if limit is None else int(limit)
+    limit = available_memory_bytes(physical_fallback=True) if limit is None else int(limit)
     need = study_memory_bytes(problem, len(initial) * combinations, capacity)
     if need <= limit:
         return combinations
@@ -472,45 +454,6 @@ def chunk_size(problem: Problem, initial: list, combinations: int, limit: int | 
             f"{format_bytes(one)} for even one ({len(initial)} initial route(s), {capacity} waypoints each), "
             f"above the limit of {format_bytes(limit)}"
         )
-    fits = max(1, int((limit - _fixed_bytes(problem)) // (len(initial) * _problem_bytes(problem, capacity))))
+    fits = max(1, int((limit - fixed_bytes(problem)) // (len(initial) * problem_bytes(problem, capacity))))
     chunks = -(-combinations // fits)
     return -(-combinations // chunks)
-
-
-def study_memory_bytes(problem: Problem, problems: int, capacity: int) -> int:
-    """Estimated peak memory (bytes) of annealing ``problems`` batch problems of ``capacity`` waypoints."""
-    return _fixed_bytes(problem) + problems * _problem_bytes(problem, capacity)
-
-
-def _fixed_bytes(problem: Problem) -> int:
-    """The runtime, the compiled rounds and the field (held twice: host and device)."""
-    return int(_BASELINE_BYTES + 8 * np.asarray(problem.field.values).size * max(problem.members, 1))
-
-
-def _problem_bytes(problem: Problem, capacity: int) -> int:
-    """One batch problem: its replicas' ladders of chains."""
-    opt = problem.optimiser
-    per_waypoint = _FLOATS_PER_WAYPOINT + _FLOATS_PER_PIECE * problem.samples_per_leg * max(problem.members, 1)
-    return int(4 * opt.replicas * opt.temperatures * capacity * per_waypoint)
-
-
-def available_memory_bytes() -> int:
-    """Memory this process may still take: MemAvailable (Linux), else physical memory."""
-    try:
-        with open("/proc/meminfo") as handle:
-            for line in handle:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    import os
-
-    return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-
-
-def format_bytes(count: float) -> str:
-    for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
-        if abs(count) < 1024 or unit == "TiB":
-            return f"{count:.0f} {unit}" if unit == "B" else f"{count:.1f} {unit}"
-        count /= 1024.0
-    return f"{count:.1f} TiB"

@@ -6,7 +6,7 @@ import jax
 import numpy as np
 
 from shiproute_jax.kernel.cost import evaluate_route
-from shiproute_jax.solver import Diagnostics
+from shiproute_jax.results import Diagnostics
 
 
 def make_diagnostics(rounds=3, problems=2, levels=4, seed=0) -> Diagnostics:

@@ -11,20 +11,20 @@ import numpy as np
 import pytest
 
 from shiproute_jax.kernel import tempering
-from shiproute_jax.kernel.land import empty_land
-from shiproute_jax.kernel.moves import Context, bump_move, make_chain
-from shiproute_jax.kernel.route import pad_route
-from shiproute_jax.kernel.tempering import (
+from shiproute_jax.kernel.ladder import (
     TARGET_ACCEPTANCE,
     TARGET_BUMP_ACCEPTANCE,
     AdaptSettings,
     Ladder,
-    RoundStats,
     adapt,
     init_ladder,
     stalled,
 )
-from shiproute_jax.problem import create_problem
+from shiproute_jax.kernel.land import empty_land
+from shiproute_jax.kernel.moves import Context, bump_move, make_chain
+from shiproute_jax.kernel.route import pad_route
+from shiproute_jax.kernel.tempering import RoundStats
+from shiproute_jax.loading import create_problem
 
 SPACING = 5.0
 

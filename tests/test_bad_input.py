@@ -65,7 +65,14 @@ def to_toml(data: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-DROP = object()
+class _Drop:
+    """Marks a key to remove; its repr is fixed so that test ids are the same in every process."""
+
+    def __repr__(self) -> str:
+        return "DROP"
+
+
+DROP = _Drop()
 
 
 def plane(**changes) -> dict:
@@ -475,18 +482,24 @@ def run_cli(argv, capsys) -> tuple[int, str, list]:
     return code, captured.err, [w for w in caught if issubclass(w.category, RuntimeWarning)]
 
 
+def assert_refused_in_one_line(argv, capsys, named, out) -> str:
+    """Run the command line; it must exit 2 with one line naming every fragment, writing nothing."""
+    code, err, runtime_warnings = run_cli(argv, capsys)
+    assert code == 2, err
+    assert err.startswith("shiproute: error: ") and err.count("\n") == 1, err
+    assert "Traceback" not in err and not runtime_warnings, (err, runtime_warnings)
+    for fragment in named:
+        assert fragment in err, (fragment, err)
+    assert not out.exists()  # refused before anything was written
+    return err
+
+
 @pytest.mark.parametrize("case", CORPUS, ids=[case.id for case in CORPUS])
 def test_bad_input_is_refused_in_one_line_naming_the_culprit(case, folder, tmp_path, capsys):
     scenario = _scenario_path(case, folder, tmp_path)
     out = tmp_path / "result.json"
     argv = [a.format(scenario=scenario, folder=folder, out=out) for a in case.argv]
-    code, err, runtime_warnings = run_cli(argv, capsys)
-    assert code == 2, err
-    assert err.startswith("shiproute: error: ") and err.count("\n") == 1, err
-    assert "Traceback" not in err and not runtime_warnings, (err, runtime_warnings)
-    for fragment in case.named:
-        assert fragment in err, (fragment, err)
-    assert not out.exists()  # refused before anything was written
+    assert_refused_in_one_line(argv, capsys, case.named, out)
 
 
 # --------------------------------------------------------------------------

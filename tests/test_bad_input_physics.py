@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import xarray as xr
-from test_bad_input import plane, run_cli, sphere, to_toml
+from test_bad_input import assert_refused_in_one_line, plane, sphere, to_toml
 
 X = np.linspace(-10.0, 110.0, 7)
 Y = np.linspace(-40.0, 40.0, 5)
@@ -73,10 +73,4 @@ def test_bad_ship_or_current_input_is_refused_in_one_line(name, folder, tmp_path
     path = folder / f"case-{name}.toml"
     path.write_text(to_toml(scenario))
     out = tmp_path / "result.json"
-    code, err, runtime_warnings = run_cli(["solve", path, "--out", out, "-q"], capsys)
-    assert code == 2, err
-    assert err.startswith("shiproute: error: ") and err.count("\n") == 1, err
-    assert "Traceback" not in err and not runtime_warnings, (err, runtime_warnings)
-    for fragment in named:
-        assert fragment in err, (fragment, err)
-    assert not out.exists()
+    assert_refused_in_one_line(["solve", path, "--out", out, "-q"], capsys, named, out)

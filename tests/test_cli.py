@@ -300,7 +300,7 @@ def test_evaluate_accepts_the_snapped_ends_and_longitudes_a_turn_apart(tmp_path,
     (tmp_path / "island.geojson").write_text(json.dumps(island))
     path = tmp_path / "s.toml"
     path.write_text(SCENARIO + '\n[obstacles]\nfile = "island.geojson"\nsnap = true\n')
-    from shiproute_jax.problem import load_problem
+    from shiproute_jax.loading import load_problem
 
     snapped = load_problem(path).start.tolist()
     route = tmp_path / "route.json"

@@ -213,10 +213,11 @@ def test_where_things_are_names_functions_that_exist_in_their_files():
 def test_cli_page_names_every_flag_of_every_command():
     import argparse
 
-    from shiproute_jax.cli import COMMANDS, _build_parser
+    from shiproute_jax.cli import COMMANDS
+    from shiproute_jax.cli.parser import build_parser
 
     text = (DOCS / "cli.md").read_text(encoding="utf-8")
-    parser = _build_parser()
+    parser = build_parser()
     commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
     assert set(commands) == set(COMMANDS)
     for name, sub in commands.items():

@@ -19,8 +19,9 @@ import xarray as xr
 from benchmarks.baselines.reference_cost import closed_form_beam, route_cost
 from benchmarks.common import reference_problem
 from shiproute_jax import OptimiserConfig, ShiprouteError, create_problem, load_problem
+from shiproute_jax.evaluation import evaluate, evaluate_exact
 from shiproute_jax.kernel.moves import Context, make_chain, shift_deltas
-from shiproute_jax.solver import evaluate, evaluate_exact, solve
+from shiproute_jax.solver import solve
 from shiproute_jax.studies import sweep_members
 
 HEIGHTS = (0.6, 1.2, 1.8)
@@ -111,6 +112,7 @@ def test_zero_weight_members_do_not_count_in_the_worst_case():
 
 
 @pytest.mark.parametrize("mode", ["mean", "worst"])
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_sweep_delta_of_one_shift_is_the_exact_change_of_the_combined_cost(mode):
     """In a steady field, moving one waypoint changes the combined cost by exactly the kernel's delta."""
     problem = create_problem(
@@ -135,6 +137,7 @@ def test_sweep_delta_of_one_shift_is_the_exact_change_of_the_combined_cost(mode)
         assert delta[k] == pytest.approx(float(moved.energy - chain.energy), abs=2e-4)
 
 
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_expected_cost_optimum_is_the_closed_form_of_the_mean_squared_sea():
     problem = create_problem(
         [0, 0], [100, 0], field=beam_members(), alpha=0.9, speed=10.0, spacing=5.0, optimiser=QUICK

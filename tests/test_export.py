@@ -14,8 +14,8 @@ from builders import make_diagnostics
 
 from shiproute_jax.errors import ShiprouteError
 from shiproute_jax.io import export
-from shiproute_jax.problem import create_problem
-from shiproute_jax.solver import Result
+from shiproute_jax.loading import create_problem
+from shiproute_jax.results import Result
 
 GPX_NS = "http://www.topografix.com/GPX/1/1"
 NS = {"gpx": GPX_NS}

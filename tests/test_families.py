@@ -13,13 +13,9 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon, box
 
 from shiproute_jax.errors import ShiprouteError
-from shiproute_jax.geography.families import (
-    bypass_families,
-    crossed_obstacles,
-    route_length_nm,
-    route_meets_obstacles,
-    visibility_shortest_path,
-)
+from shiproute_jax.geography.exact import crossed_obstacles, route_meets_obstacles
+from shiproute_jax.geography.families import bypass_families
+from shiproute_jax.geography.visibility import route_length_nm, visibility_shortest_path
 
 
 def problem(start, end, obstacles, geometry="plane"):

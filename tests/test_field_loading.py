@@ -19,7 +19,7 @@ from shiproute_jax.io.field_loading import (
     straight_line_points,
     wrap_longitude,
 )
-from shiproute_jax.io.scenario import FieldSpec
+from shiproute_jax.io.scenario_types import FieldSpec
 from shiproute_jax.kernel.field import Field
 
 

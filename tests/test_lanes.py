@@ -51,6 +51,7 @@ def test_gather_scatter_and_statistics_address_the_live_groups_only():
     np.testing.assert_array_equal(lanes.problems_of(np.array([5, 6, 7, 8])), [6, 8])
 
 
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_a_compacted_study_gives_every_problem_the_result_it_gets_in_the_whole_batch():
     from shiproute_jax.studies import run_study
 

@@ -64,6 +64,9 @@ def test_notebook_runs(path, kernel_dir, monkeypatch):
         client.execute()
     except nbclient.exceptions.CellExecutionError as error:
         pytest.fail(f"{path.name}: a cell raised\n{error}", pytrace=False)
+    finally:  # the client does not own a kernel manager it was given: stop the kernel (about 1 GB each) here
+        if km.has_kernel:
+            km.shutdown_kernel(now=True)
     errors = [
         (index, output.get("ename"), output.get("evalue"))
         for index, cell in enumerate(notebook.cells)

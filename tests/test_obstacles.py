@@ -6,8 +6,8 @@ import xarray as xr
 from shapely.geometry import LineString, Point, box
 
 from shiproute_jax import OptimiserConfig, ShiprouteError, create_problem, solve
-from shiproute_jax.geography.families import visibility_shortest_path
 from shiproute_jax.geography.obstacles import route_clear_exact, segment_crossings
+from shiproute_jax.geography.visibility import visibility_shortest_path
 
 QUICK = OptimiserConfig(rounds=8, replicas=1, temperatures=6, bypass_families=4)
 

@@ -29,8 +29,8 @@ import xarray as xr
 from benchmarks.baselines import kwon_reference
 from benchmarks.baselines.reference_cost import CurrentGrid, ReferenceProblem, route_cost, wave_vector_from_vhm0
 from shiproute_jax.cli import main
-from shiproute_jax.problem import load_problem
-from shiproute_jax.solver import evaluate_exact
+from shiproute_jax.evaluation import evaluate_exact
+from shiproute_jax.loading import load_problem
 
 KNOTS_PER_MS = 1.943844  # the contract's conversion of Copernicus uo/vo
 SHIP = {"length_m": 120.0, "block_coefficient": 0.72, "displacement_m3": 15000.0, "loading": "laden", "hull": "general"}

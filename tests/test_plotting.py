@@ -15,8 +15,8 @@ from shapely.geometry import Polygon  # noqa: E402
 
 from shiproute_jax import plotting  # noqa: E402
 from shiproute_jax.errors import ShiprouteError  # noqa: E402
-from shiproute_jax.problem import create_problem  # noqa: E402
-from shiproute_jax.solver import Result  # noqa: E402
+from shiproute_jax.loading import create_problem  # noqa: E402
+from shiproute_jax.results import Result  # noqa: E402
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -196,3 +196,55 @@ def test_save_figure_unwritable(plane, tmp_path):
         assert len(str(info.value).splitlines()) == 1
     with pytest.raises(ShiprouteError):
         plotting.result_plot(*plane, tmp_path / "no-such-dir" / "x.png")
+
+
+def _voyage_result(tmp_path):
+    """A 100 nm voyage with free speeds, priced exactly (no solve): the speeds slow down half-way."""
+    from types import SimpleNamespace
+
+    from shiproute_jax.evaluation import evaluate_exact
+
+    x, y = np.linspace(-10.0, 110.0, 7), np.linspace(-40.0, 40.0, 5)
+    field = xr.Dataset(
+        {"wave_u": (("y", "x"), np.full((5, 7), -1.5)), "wave_v": (("y", "x"), np.zeros((5, 7)))},
+        coords={"x": x, "y": y},
+    )
+    problem = create_problem(
+        [0, 0], [100, 0], field=field, speed=10.0, spacing=10.0, ship={"power": "swopp3", "speed_range": [8.0, 12.0]},
+        objective={"energy": 1.0}, arrival=12.0, limits={"max_wave_height": 2.0},
+    )  # fmt: skip
+    route = np.stack([np.linspace(0.0, 100.0, 11), np.zeros(11)], axis=1)
+    speeds = np.array([11.0] * 5 + [9.0] * 5)
+    exact = evaluate_exact(problem, route, speeds=speeds)
+    cost = {"T": exact.T, "length_nm": exact.length_nm, "energy_MWh": exact.energy_MWh}
+    result = SimpleNamespace(route=route, speeds_kn=speeds, eta_hours=exact.eta_hours, cost=cost, exact=exact,
+                             arrival_hours=12.0, feasible=exact.feasible, initial_polylines=[], families=[])  # fmt: skip
+    return problem, result
+
+
+def test_speed_map_colours_each_leg_by_its_speed_on_a_scale_of_the_speeds_sailed(tmp_path):
+    from matplotlib.collections import LineCollection
+
+    problem, result = _voyage_result(tmp_path)
+    ax = plotting.plot_speed_map(problem, result)
+    (lines,) = [c for c in ax.collections if isinstance(c, LineCollection) and c.get_array() is not None
+                and len(c.get_array()) == 10]  # fmt: skip
+    np.testing.assert_allclose(lines.get_array(), result.speeds_kn)
+    assert lines.norm.vmin <= 9.0 and lines.norm.vmax >= 11.0 and lines.norm.vmax - lines.norm.vmin < 4.0
+    ax.figure.savefig(tmp_path / "speed.png")
+    assert (tmp_path / "speed.png").stat().st_size > 1000
+    plt.close("all")
+
+
+def test_voyage_profile_is_in_time_order_and_marks_the_limit_and_the_arrival(tmp_path):
+    problem, result = _voyage_result(tmp_path)
+    profile = plotting.voyage_profile(result)
+    assert np.all(np.diff(profile["hours"]) >= 0) and profile["hours"].size == 10 * problem.samples_per_leg
+    np.testing.assert_allclose(profile["wave_height_m"], 1.5)
+    speed_ax, power_ax, sea_ax = plotting.plot_voyage_profile(result, problem)
+    steps = speed_ax.lines[0].get_ydata()
+    assert set(np.round(steps, 6)) == {11.0, 9.0}
+    assert any(line.get_ydata()[0] == 2.0 for line in sea_ax.lines)  # the limit
+    assert any(line.get_xdata()[0] == 12.0 for line in power_ax.lines)  # the arrival
+    assert power_ax.lines[0].get_ydata().max() > power_ax.lines[0].get_ydata().min()  # faster legs need more power
+    plt.close("all")

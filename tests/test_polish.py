@@ -10,7 +10,7 @@ from shiproute_jax.kernel.land import empty_land
 from shiproute_jax.kernel.moves import Context
 from shiproute_jax.kernel.polish import normal_angles, polish_routes
 from shiproute_jax.kernel.route import pad_route
-from shiproute_jax.problem import create_problem
+from shiproute_jax.loading import create_problem
 
 CAPACITY = 32
 
@@ -35,12 +35,14 @@ def _polish(problem, routes, steps=30, land=None, has_land=False):
     land = empty_land() if land is None else land
     land = type(land)(*(jnp.asarray(np.asarray(a, np.float32)) for a in land))
     context = Context(batch, problem.kernel_arrays(jnp.float32), land)
-    polished, chains = polish_routes(points, counts, context, problem.cost_model(), has_land, steps, np.float32(20.0))
+    speeds = jnp.full(points.shape[:2], problem.speed, jnp.float32)
+    model = problem.cost_model()
+    polished, chains = polish_routes(points, counts, speeds, context, model, has_land, steps, np.float32(20.0))
     return np.asarray(polished), chains, counts
 
 
 def _start_energy(problem, routes):
-    from shiproute_jax.solver import evaluate_exact
+    from shiproute_jax.evaluation import evaluate_exact
 
     return [evaluate_exact(problem, r).S for r in routes]
 

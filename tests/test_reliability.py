@@ -1,6 +1,6 @@
 """Reliability: the antimeridian, longitude conventions, the Python API's checks, obstacle messages, ``reasons``.
 
-Each test is a case that once went wrong (issue 13): a voyage from 179 E to
+Each test is a case that once went wrong: a voyage from 179 E to
 179 W that went the long way round, a start at -10 refused by a 0..355
 field, ``create_problem(spacing=-1)`` accepted, a start on a coastline
 reported "0.000 nm" inside it, an infeasible result without a reason.
@@ -21,10 +21,11 @@ from shapely.geometry import Polygon
 from shiproute_jax import OptimiserConfig, create_problem
 from shiproute_jax.cli import main
 from shiproute_jax.errors import ShiprouteError
+from shiproute_jax.evaluation import evaluate_exact
 from shiproute_jax.io.longitudes import continuous, is_periodic, reported_longitudes, widen_periodic
 from shiproute_jax.kernel.earth import EARTH_RADIUS_NM
 from shiproute_jax.kernel.route import straight_route
-from shiproute_jax.solver import check_endpoints, evaluate_exact
+from shiproute_jax.solver import check_endpoints
 
 # Two degrees of the equator: the short way from 179 E to 179 W.
 SHORT_WAY_NM = EARTH_RADIUS_NM * math.radians(2.0)
@@ -409,7 +410,7 @@ def test_a_wall_far_longer_than_the_voyage_is_rasterised_near_the_voyage_only():
 
 
 def test_a_detour_that_needs_more_waypoints_than_the_capacity_is_refused_naming_the_count():
-    from shiproute_jax.problem import routes_within_capacity
+    from shiproute_jax.problem_checks import routes_within_capacity
 
     problem = create_problem((0.0, 0.0), (100.0, 0.0), wave=(0.0, 1.0), spacing=5.0, capacity=256)
     round_the_wall = [(0.0, 0.0), (49.0, 1e6), (51.0, 1e6), (100.0, 0.0)]
@@ -430,8 +431,8 @@ def test_a_detour_that_needs_more_waypoints_than_the_capacity_is_refused_naming_
 
 @pytest.mark.slow
 def test_a_problem_with_land_alone_equals_it_inside_a_batch_of_another_cost_scale():
+    from shiproute_jax.annealing import run_batch
     from shiproute_jax.kernel.route import densify
-    from shiproute_jax.solver import run_batch
 
     island = Polygon([(40.0, -10.0), (60.0, -10.0), (60.0, 10.0), (40.0, 10.0)])
     small = OptimiserConfig(temperatures=4, replicas=1, rounds=3, steps_per_round=5, polish=False, refine_rounds=1)
@@ -470,7 +471,7 @@ def test_the_scenario_reads_every_optimiser_setting_with_the_configs_ranges():
 
 
 def test_a_route_whose_chains_cannot_fit_in_memory_is_refused_before_solving():
-    from shiproute_jax.problem import check_memory
+    from shiproute_jax.problem_checks import check_memory
 
     problem = create_problem((0.0, 0.0), (100.0, 0.0), wave=(0.0, 1.0), spacing=1e-3, capacity=2**31 - 1)
     with pytest.raises(
@@ -480,6 +481,7 @@ def test_a_route_whose_chains_cannot_fit_in_memory_is_refused_before_solving():
     check_memory(problem, available=10**12)
 
 
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_the_ill_posed_warning_is_said_once_and_not_at_all_with_quiet(tmp_path, capsys):
     scenario = tmp_path / "linear.toml"
     scenario.write_text(

@@ -20,13 +20,16 @@ import pytest
 from shapely.geometry import box
 
 import shiproute_jax
-from shiproute_jax import finishing, seeding, solver
+from shiproute_jax import annealing, batch, evaluation, exact_polish, seeding, speed_polish
+from shiproute_jax.config import OptimiserConfig
 from shiproute_jax.geography import corridors
 from shiproute_jax.kernel import lattice_search, polish, tempering
 from shiproute_jax.kernel.land import empty_land
 from shiproute_jax.kernel.moves import Context
 from shiproute_jax.kernel.route import densify, pad_route
-from shiproute_jax.problem import OptimiserConfig, create_problem
+
+# rounds=5: the waypoint rule re-adapts the chains after round 4 (replace_chains).
+from shiproute_jax.loading import create_problem
 
 # rounds=5: the waypoint rule re-adapts the chains after round 4 (replace_chains).
 SMALL = OptimiserConfig(
@@ -42,18 +45,20 @@ GUARDED = {
     "shiproute_jax.kernel.lattice_search.edge_geometry": lattice_search.edge_geometry,
     "shiproute_jax.kernel.lattice_search.lattice_search": lattice_search.lattice_search,
     "shiproute_jax.geography.corridors._edge_reach": corridors._edge_reach,
-    "shiproute_jax.finishing._value_and_gradient": finishing._value_and_gradient,
-    "shiproute_jax.finishing._shift_deltas": finishing._shift_deltas,
-    "shiproute_jax.solver._evaluate64": solver._evaluate64,
-    "shiproute_jax.solver._split_routes": solver._split_routes,
-    "shiproute_jax.solver._group_keys": solver._group_keys,
+    "shiproute_jax.exact_polish._value_and_gradient": exact_polish._value_and_gradient,
+    "shiproute_jax.exact_polish._shift_deltas": exact_polish._shift_deltas,
+    "shiproute_jax.evaluation._evaluate64": evaluation._evaluate64,
+    "shiproute_jax.annealing._split_routes": annealing._split_routes,
+    "shiproute_jax.batch._group_keys": batch._group_keys,
+    "shiproute_jax.speed_polish._parts": speed_polish._parts,
 }
 
 # Two settings of every dynamic number; shapes (waypoints, levels, grid) are the same.
 RUNS = (
-    dict(alpha=0.8, speed=10.0, wave=[0.0, 1.0], Zw=None, departure=0.0, seed=0),
-    dict(alpha=0.55, speed=13.0, wave=[0.4, 2.1], Zw=[[1.0, 0.2], [0.0, 0.7]], departure=6.0, seed=9),
-)
+    dict(alpha=0.8, speed=10.0, wave=[0.0, 1.0], Zw=None, departure=0.0, seed=0, arrival=6.0, energy=1.0),
+    dict(alpha=0.55, speed=13.0, wave=[0.4, 2.1], Zw=[[1.0, 0.2], [0.0, 0.7]], departure=6.0, seed=9, arrival=5.0,
+         energy=2.5),
+)  # fmt: skip
 
 
 def _jitted_functions():
@@ -83,21 +88,34 @@ def _problems(run):
     )
     open_sea = create_problem([0.0, 0.0], [60.0, 0.0], **common)
     island = create_problem([0.0, 0.0], [60.0, 0.0], obstacles=[box(25.0, -4.0, 35.0, 4.0)], **common)
-    return open_sea, island
+    del common["alpha"]
+    voyage = create_problem(
+        [0.0, 0.0],
+        [60.0, 0.0],
+        ship={"power": "swopp3", "speed_range": [8.0, 16.0]},
+        objective={"time": 0.1, "energy": run["energy"]},
+        arrival=run["arrival"],
+        limits={"max_wave_height": 5.0},
+        **common,
+    )
+    return open_sea, island, voyage
 
 
 def _exercise(run):
     """Call every guarded entry point once with this run's numbers."""
-    open_sea, island = _problems(run)
+    open_sea, island, voyage = _problems(run)
     initial = [densify(np.array([open_sea.start, open_sea.end]), open_sea.spacing, open_sea.geometry_object)]
     # Tempering (both phases), the split of final routes, the group keys and the kernel polish.
-    solver.run_batch(open_sea, initial, [run["alpha"]], departures=[run["departure"]], seed=run["seed"])
+    annealing.run_batch(open_sea, initial, [run["alpha"]], departures=[run["departure"]], seed=run["seed"])
+    # The same with free speeds, power, a deadline and a limit; the speeds' float64 polish.
+    annealing.run_batch(voyage, initial, [None], departures=[run["departure"]], seed=run["seed"])
+    speed_polish.polish_speeds(voyage, initial[0], np.full(len(initial[0]) - 1, run["speed"]))
     # The lattice corridor search (lattice build, edge pieces, Dijkstra).
     (corridor,) = seeding.corridor_seeds(island, 1)
     # The finish against the exact coast and the float64 evaluation.
     bent = np.array([[0.0, 0.0], [15.0, 8.0], [30.0, 7.0], [45.0, 8.0], [60.0, 0.0]])
-    finishing.tighten(island, bent, lbfgs_iterations=2, pattern_passes=2, rounds=1)
-    solver.evaluate_exact(island, corridor.polyline)
+    exact_polish.tighten(island, bent, lbfgs_iterations=2, pattern_passes=2, rounds=1)
+    evaluation.evaluate_exact(island, corridor.polyline)
 
 
 @pytest.fixture(scope="module")
@@ -129,11 +147,11 @@ def test_a_new_shape_does_compile_so_the_guard_can_fail():
     problem = _problems(RUNS[0])[0]
     route, count = pad_route(np.array([[0.0, 0.0], [30.0, 2.0], [60.0, 0.0]]), 7)  # a capacity no other test uses
     model = problem.cost_model(exact=True)
-    size = solver._evaluate64._cache_size()
+    size = evaluation._evaluate64._cache_size()
     with jax.enable_x64(True):
         params = jax.tree_util.tree_map(jnp.asarray, problem.cost_params(dtype=np.float64))
-        solver._evaluate64(jnp.asarray(route), jnp.int64(count), params, problem.kernel_arrays(jnp.float64), model)
-    assert solver._evaluate64._cache_size() == size + 1
+        evaluation._evaluate64(jnp.asarray(route), jnp.int64(count), params, problem.kernel_arrays(jnp.float64), model)
+    assert evaluation._evaluate64._cache_size() == size + 1
 
 
 @pytest.mark.slow  # its own compile of the round: about 25 s on two cores
@@ -154,7 +172,7 @@ def test_new_temperatures_and_step_sizes_do_not_recompile_the_round():
         points, jnp.full((1, 4), count, jnp.int32), np.float32(problem.spacing), context, model, False
     )
     state = tempering.init_state(jax.random.PRNGKey(0)[None], chains)
-    config = SMALL.kernel()
+    config = annealing.tempering_config(SMALL)
 
     def schedule(t, step):
         return tempering.Schedule(

@@ -14,21 +14,22 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from shiproute_jax.errors import ShiprouteError
-from shiproute_jax.io.scenario import (
-    BUILTIN_COASTLINES,
-    FieldSpec,
-    ObstacleSpec,
-    Scenario,
-    ShipSpec,
-    load_scenario,
-    parse_scenario,
-    waypoints_needed,
-    with_overrides,
-)
+from shiproute_jax.io.scenario import load_scenario, parse_scenario, with_overrides
+from shiproute_jax.io.scenario_types import BUILTIN_COASTLINES, FieldSpec, ObstacleSpec, Scenario, ShipSpec
+from shiproute_jax.io.validate import waypoints_needed
 from shiproute_jax.kernel.earth import EARTH_RADIUS_NM
 
 SOURCE = "scenario.toml"
-DROP = object()
+
+
+class _Drop:
+    """Marks a key to remove; its repr is fixed so that test ids are the same in every process."""
+
+    def __repr__(self) -> str:
+        return "DROP"
+
+
+DROP = _Drop()
 
 
 # --------------------------------------------------------------------------

@@ -19,8 +19,8 @@ sys.path.insert(0, REPO_ROOT)
 import shiproute_jax as sr  # noqa: E402
 from benchmarks.reference.connectivity import SeaAreas  # noqa: E402
 from shiproute_jax.errors import InfeasibleProblemError, ShiprouteError  # noqa: E402
+from shiproute_jax.evaluation import evaluate_exact  # noqa: E402
 from shiproute_jax.seeding import initial_routes  # noqa: E402
-from shiproute_jax.solver import evaluate_exact  # noqa: E402
 
 DEMO = os.path.join(REPO_ROOT, "shiproute_jax", "data", "demo_aegean.toml")
 # A ring of land around a lagoon: (0, 0)-(100, 100) minus the lagoon (30, 30)-(70, 70).

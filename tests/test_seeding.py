@@ -6,7 +6,7 @@ import xarray as xr
 from shapely.geometry import box
 
 from shiproute_jax import OptimiserConfig, create_problem, seeding
-from shiproute_jax.problem import COARSEST_SEED_SPACING, routes_within_capacity, seed_spacing, waypoints_of
+from shiproute_jax.problem_checks import COARSEST_SEED_SPACING, routes_within_capacity, seed_spacing, waypoints_of
 
 
 def _zigzag(legs: int, leg_nm: float) -> np.ndarray:

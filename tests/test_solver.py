@@ -82,12 +82,15 @@ def _reference_optimum(ds, alpha, u, max_leg, n_interior=24):
         legs = np.hypot(*np.diff(route, axis=0).T)
         return route_cost(ref, route)["S"] + 1e3 * np.sum(np.maximum(legs - max_leg, 0.0) ** 2)
 
-    best = np.inf
+    # L-BFGS-B (finite differences) from a straight and two bowed starts, then Powell from the best:
+    # Powell alone from the three starts took six minutes and stopped 8 % above this.
+    runs = []
     for shape in (0.0, 1.0, -1.0):
         guess = np.stack([xs[1:-1], shape * 10 * np.sin(np.pi * xs[1:-1] / 100)], axis=1).ravel()
-        res = minimize(cost, guess, method="Powell", options={"maxiter": 20000, "xtol": 1e-4, "ftol": 1e-10})
-        best = min(best, res.fun)
-    return best
+        runs.append(minimize(cost, guess, method="L-BFGS-B", options={"maxiter": 5000, "ftol": 1e-13, "gtol": 1e-9}))
+    best = min(runs, key=lambda run: run.fun)
+    polished = minimize(cost, best.x, method="Powell", options={"maxiter": 20000, "xtol": 1e-4, "ftol": 1e-10})
+    return min(best.fun, polished.fun)
 
 
 @pytest.mark.slow

@@ -27,6 +27,7 @@ def _great_circle_nm(a, b):
     [((-30.0, 50.0), (30.0, 50.0)), ((170.0, -10.0), (-170.0, 10.0))],
     ids=["along-50N", "across-the-antimeridian"],
 )
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_open_sea_solve_matches_the_great_circle_time(start, end):
     problem = sr.create_problem(start, end, geometry="sphere", wave=[0.0, 0.0], speed=SPEED, alpha=1.0, optimiser=FAST)
     result = sr.solve(problem)

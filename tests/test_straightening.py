@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from shiproute_jax import create_problem
-from shiproute_jax.finishing import tighten
-from shiproute_jax.solver import evaluate_exact, ruled, straightened
+from shiproute_jax.evaluation import evaluate_exact
+from shiproute_jax.exact_polish import tighten
+from shiproute_jax.finishing import ruled, straightened
 from shiproute_jax.straightening import backtracking_legs, backtracking_mask, loop_note, remove_loops
 
 
@@ -114,6 +115,7 @@ def test_the_constrained_polish_creates_no_new_loop(beam_problem):
     assert not (after & ~before).any()
 
 
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_solve_reports_what_it_found_about_loops(beam_problem):
     from shiproute_jax import solve
 

@@ -16,6 +16,7 @@ from shiproute_jax.studies import sweep_alpha, sweep_departure
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_alpha_sweep_reaches_every_closed_form_and_traces_a_pareto_front():
     problem = create_problem(
         [0, 0],
@@ -38,6 +39,7 @@ def test_alpha_sweep_reaches_every_closed_form_and_traces_a_pareto_front():
     assert np.all(np.diff(front[:, 0]) < 0) and np.all(np.diff(front[:, 1]) > 0)
 
 
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_departure_sweep_in_a_time_dependent_field():
     import xarray as xr
 
@@ -77,7 +79,7 @@ def test_two_host_devices_give_the_same_routes_as_one():
         import numpy as np
         from shiproute_jax import OptimiserConfig, create_problem
         from shiproute_jax.kernel.route import densify
-        from shiproute_jax.solver import run_batch
+        from shiproute_jax.annealing import run_batch
         n = int(sys.argv[1])
         out = []
         for rounds, refine in ((1, 0), (4, 4)):
@@ -117,8 +119,9 @@ def _quick_beam_problem():
 
 @pytest.mark.slow  # over 20 s on 2 cores: CI runs it (make test-slow)
 def test_study_larger_than_its_memory_limit_runs_in_chunks_with_the_same_results():
-    from shiproute_jax.solver import working_capacity
-    from shiproute_jax.studies import chunk_size, run_study, study_memory_bytes
+    from shiproute_jax.batch import working_capacity
+    from shiproute_jax.memory import study_memory_bytes
+    from shiproute_jax.studies import chunk_size, run_study
 
     problem = _quick_beam_problem()
     alphas = [0.6, 0.75, 0.88]
@@ -152,12 +155,13 @@ def test_study_axes_are_checked_before_any_work():
         run_study(problem, departure_hours=[3, 3.0])
 
 
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_a_stuck_entry_borrows_its_neighbours_route_and_says_so():
     """An entry far above its neighbours (a stuck chain) is repaired by re-pricing their routes at its alpha."""
     from dataclasses import replace
 
-    from shiproute_jax.solver import evaluate_exact
-    from shiproute_jax.studies import _borrow_from_neighbours, _Setup
+    from shiproute_jax.evaluation import evaluate_exact
+    from shiproute_jax.neighbours import borrow_from_neighbours
 
     problem = _quick_beam_problem()
     alphas = [0.74, 0.75, 0.76]
@@ -169,9 +173,8 @@ def test_a_stuck_entry_borrows_its_neighbours_route_and_says_so():
     cost = evaluate_exact(problem, detour, alpha=0.75)
     assert cost.S > 1.05 * good[1]
     entries[1] = replace(entries[1], route=cost.route, cost=cost.cost_dict(), feasible=cost.feasible, family="stuck")
-    setup = _Setup(problem, study.axes, [], [], None, 0)
-    combos = [(a, problem.departure_offset_hours, 0) for a in alphas]
-    _borrow_from_neighbours(setup, entries, combos, (3, 1, 1))
+    combos = [(a, problem.departure_offset_hours, 0, None) for a in alphas]
+    borrow_from_neighbours(problem, entries, combos, (3, 1, 1, 1))
     repaired = entries[1]
     assert repaired.borrowed_from in (0, 2) and repaired.family != "stuck"
     assert repaired.cost["S"] == pytest.approx(
@@ -186,8 +189,8 @@ def test_a_stuck_entry_borrows_its_neighbours_route_and_says_so():
 def test_a_study_with_land_polishes_each_problems_best_against_the_exact_coast():
     from shapely.geometry import box
 
+    from shiproute_jax.evaluation import evaluate_exact
     from shiproute_jax.geography.obstacles import route_clear_exact
-    from shiproute_jax.solver import evaluate_exact
     from shiproute_jax.studies import run_study
 
     quick = OptimiserConfig(rounds=4, replicas=1, temperatures=4, steps_per_round=10, refine_rounds=1, corridors=2)
@@ -212,8 +215,8 @@ def test_a_study_of_the_demo_at_one_alpha_finishes_as_well_as_solve():
     # is (S 33.14); its annealed best settles in a dearer basin (34.3 before
     # polishing). A study must search its corridors at its own alpha and
     # polish initial routes as well as annealed ones to find it.
-    from shiproute_jax.demo import demo_scenario_path
-    from shiproute_jax.problem import load_problem
+    from shiproute_jax.io.shipped import demo_scenario_path
+    from shiproute_jax.loading import load_problem
     from shiproute_jax.solver import solve
     from shiproute_jax.studies import run_study
 

@@ -51,11 +51,12 @@ def scenario(tmp_path_factory):
     return path
 
 
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_alpha_by_departure_study_writes_a_dataset(scenario, tmp_path, capsys):
     import xarray as xr
 
-    from shiproute_jax.problem import load_problem
-    from shiproute_jax.solver import evaluate_exact
+    from shiproute_jax.evaluation import evaluate_exact
+    from shiproute_jax.loading import load_problem
 
     out = tmp_path / "study.nc"
     args = ["sweep", scenario, "--alpha", "0.7,0.9", "--departure-every", "6h", "--count", "2", "--out", out, "-q"]
@@ -84,6 +85,7 @@ def test_alpha_by_departure_study_writes_a_dataset(scenario, tmp_path, capsys):
     assert (ds.S.isel(departure=1) > ds.S.isel(departure=0)).all()
 
 
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_departures_list_and_json_output(scenario, tmp_path, capsys):
     out = tmp_path / "study.json"
     args = ["sweep", scenario, "--departures", "2026-01-15T00:00,2026-01-15T12:00", "--out", out, "-q"]

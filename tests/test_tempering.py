@@ -5,11 +5,13 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from shiproute_jax.kernel import tempering
+from shiproute_jax.annealing import run_batch, tempering_config
+from shiproute_jax.config import OptimiserConfig
+from shiproute_jax.kernel import ladder, tempering
+from shiproute_jax.kernel.ladder import adapt_ladder
 from shiproute_jax.kernel.route import densify
-from shiproute_jax.kernel.tempering import adapt_ladder, swap_group
-from shiproute_jax.problem import OptimiserConfig, create_problem
-from shiproute_jax.solver import run_batch
+from shiproute_jax.kernel.tempering import swap_group
+from shiproute_jax.loading import create_problem
 
 SMALL = OptimiserConfig(temperatures=4, replicas=1, rounds=3, steps_per_round=5, polish=False)
 
@@ -69,6 +71,7 @@ def test_no_retrace_for_new_alpha_speed_departure_or_field_values():
     assert [f._cache_size() for f in jitted] == before
 
 
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_one_problem_alone_equals_the_same_problem_inside_a_batch():
     problem = _problem()
     initial = _initial(problem)
@@ -112,7 +115,7 @@ def test_single_move_mode_runs_and_improves():
 def test_normal_from_uniform_is_standard_normal():
     from scipy import stats
 
-    from shiproute_jax.kernel.moves import normal_from_uniform, uniform_draws
+    from shiproute_jax.kernel.acceptance import normal_from_uniform, uniform_draws
 
     u = uniform_draws(jax.random.PRNGKey(3), (20000,))
     assert float(u.min()) >= 0.0 and float(u.max()) < 1.0
@@ -127,7 +130,7 @@ def test_normal_from_uniform_is_standard_normal():
 
 @pytest.mark.parametrize("delta_over_t", [0.0, 0.5, 2.0])
 def test_metropolis_accepts_with_probability_exp_minus_delta_over_t(delta_over_t):
-    from shiproute_jax.kernel.moves import metropolis, uniform_draws
+    from shiproute_jax.kernel.acceptance import metropolis, uniform_draws
 
     n, temperature = 40000, 0.7
     u = uniform_draws(jax.random.PRNGKey(11), (n,))
@@ -141,28 +144,29 @@ def test_metropolis_accepts_with_probability_exp_minus_delta_over_t(delta_over_t
 
 
 def test_converged_needs_a_stall_within_float32_resolution_and_agreeing_replicas():
-    tol = tempering.CONVERGED_TOLERANCE
+    tol = ladder.CONVERGED_TOLERANCE
     assert 1e-6 < tol < 1e-5  # 64 float32 ulps
     history = [np.array([2.0, 2.0, 2.0, np.inf])] + [np.array([1.0, 1.0, 1.0 - 0.1 * r, np.inf]) for r in range(1, 6)]
     history[-1] = np.array([1.0 - 0.5 * tol, 1.0, 0.5, np.inf])  # problem 0 gains less than the tolerance
     replicas = np.array([[1.0, 1.0], [1.0, 1.0 + 10 * tol], [0.5, 0.5], [np.inf, np.inf]])
-    done = tempering.converged(history, replicas, patience=2, min_rounds=3)
+    done = ladder.converged(history, replicas, patience=2, min_rounds=3)
     # 0: stalled, replicas agree; 1: replicas disagree; 2: still falling; 3: no finite best yet.
     assert done.tolist() == [True, False, False, False]
-    assert not tempering.converged(history[:3], replicas, patience=2, min_rounds=3).any()  # too early
-    assert not tempering.converged(history, replicas, patience=0, min_rounds=3).any()  # patience 0: never
+    assert not ladder.converged(history[:3], replicas, patience=2, min_rounds=3).any()  # too early
+    assert not ladder.converged(history, replicas, patience=0, min_rounds=3).any()  # patience 0: never
 
 
 def test_a_frozen_problem_stands_still_and_draws_no_work():
-    from shiproute_jax.solver import _schedule, build_batch, runtime_for, start_state, stream_keys
+    from shiproute_jax.annealing import round_schedule
+    from shiproute_jax.batch import build_batch, runtime_for, start_state, stream_keys
 
     problem = _problem()
     batch = build_batch(problem, _initial(problem), [0.7, 0.9])
     runtime = runtime_for(problem, batch)
-    state, context, scale = start_state(problem, batch, runtime, stream_keys(0, batch.ids, 1, 0))
-    ladder = tempering.init_ladder(scale, runtime.levels, 1e-5, 3e-2, runtime.spacing)
-    schedule = _schedule(runtime, ladder, SMALL, 30.0, 0.0, np.array([True, False]))
-    after, stats = tempering.tempering_round(state, schedule, context, SMALL.kernel(), runtime.model, False)
+    state, context, scale, _ = start_state(problem, batch, runtime, stream_keys(0, batch.ids, 1, 0))
+    levels = ladder.init_ladder(scale, runtime.levels, 1e-5, 3e-2, runtime.spacing)
+    schedule = round_schedule(runtime, levels, SMALL, 30.0, 0.0, np.array([True, False]))
+    after, stats = tempering.tempering_round(state, schedule, context, tempering_config(SMALL), runtime.model, False)
     np.testing.assert_array_equal(np.asarray(after.chains.points[1]), np.asarray(state.chains.points[1]))
     np.testing.assert_array_equal(np.asarray(after.level[1]), np.asarray(state.level[1]))
     assert not np.array_equal(np.asarray(after.chains.points[0]), np.asarray(state.chains.points[0]))
@@ -170,6 +174,7 @@ def test_a_frozen_problem_stands_still_and_draws_no_work():
     assert moved[1].sum() == 0 and moved[0].sum() > 0 and float(stats.proposals) == moved[0].sum()
 
 
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_per_problem_budgets_save_work_and_do_not_depend_on_the_batch():
     config = SMALL.replace(rounds=12, steps_per_round=10, patience=5)
     problem = _problem(optimiser=config)

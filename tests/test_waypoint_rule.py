@@ -93,6 +93,7 @@ def test_rule_on_the_sphere_keeps_legs_on_their_coordinate_lines():
 
 
 @pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores
 def test_solved_routes_keep_the_rule(seed):
     problem = _island_problem()
     result = sr.solve(problem, seed=seed)

@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
+from .polygons import as_polygons
+
 INTERIOR = "T********"
 MAX_TILE_VERTICES = 200
 
@@ -44,6 +46,21 @@ def _tiles(polygon, limit: int = MAX_TILE_VERTICES) -> list:
     return pieces
 
 
+def meets_interior(polygons, lines) -> np.ndarray:
+    """Elementwise: True where ``lines[i]`` (or a point) meets the interior of ``polygons[i]``.
+
+    The DE-9IM test ``relate_pattern(line, polygon, "T********")``, asked as
+    "intersects and does not only touch": prepared polygons answer those two
+    fast. Touching a boundary or running along it is not meeting the interior.
+    """
+    polygons, lines = np.broadcast_arrays(np.asarray(polygons, dtype=object), np.asarray(lines, dtype=object))
+    near = np.asarray(shapely.intersects(polygons, lines), bool)
+    hit = np.zeros(near.shape, bool)
+    if np.any(near):
+        hit[near] = ~shapely.touches(polygons[near], lines[near])
+    return hit
+
+
 class ObstacleIndex:
     """Polygons split into small pieces and indexed once, for exact leg tests."""
 
@@ -71,12 +88,7 @@ class ObstacleIndex:
         lines[~same] = shapely.linestrings(np.stack([a[~same], b[~same]], axis=1))
         leg, part = self.tree.query(lines)
         if leg.size:
-            # Prepared parts answer intersects/touches fast; a line meets the
-            # interior exactly when it intersects the part without only touching it.
-            near = shapely.intersects(self.parts[part], lines[leg])
-            leg, part = leg[near], part[near]
-            hit = ~shapely.touches(self.parts[part], lines[leg])
-            blocked[np.unique(leg[hit])] = True
+            blocked[np.unique(leg[meets_interior(self.parts[part], lines[leg])])] = True
         return blocked
 
     def points_inside(self, points) -> np.ndarray:
@@ -99,6 +111,28 @@ class ObstacleIndex:
         """The polygon part whose interior holds ``point``, or None."""
         found = self.tree.query(shapely.Point(point), predicate="within")
         return self.parts[found[0]] if found.size else None
+
+
+def route_meets_obstacles(polyline, polygons) -> list[int]:
+    """Indices of the legs of ``polyline`` that meet the interior of a polygon (exact, shapely)."""
+    points = np.asarray(polyline, dtype=float)
+    polys = [p if p.is_valid else p.buffer(0) for p in as_polygons(polygons)]
+    if len(points) < 2 or not polys:
+        return []
+    return ObstacleIndex([shapely.union_all(polys)]).blocked_legs(points)
+
+
+def crossed_obstacles(start, end, polygons) -> list[int]:
+    """Indices of the polygons whose interior the straight segment ``start``-``end`` meets."""
+    polys = list(polygons)
+    if not polys:
+        return []
+    segment = shapely.linestrings([start, end])
+    tree = shapely.STRtree(np.array(polys, dtype=object))
+    candidates = tree.query(segment, predicate="intersects")
+    near = np.asarray(candidates, dtype=int)
+    hit = meets_interior(np.array([polys[i] for i in near], dtype=object), segment)
+    return sorted(int(i) for i in near[hit])
 
 
 _INDEXES: dict = {}

@@ -20,23 +20,6 @@ from .raster import metric_scale, rasterise
 SNAP_PUSH_NM = 0.05
 
 
-def _as_polygons(obstacles, origin: str) -> list:
-    if isinstance(obstacles, (str, bytes)) or hasattr(obstacles, "__fspath__"):
-        from ..io.coastline import polygons_from_geojson
-
-        return polygons_from_geojson(obstacles)
-    return as_polygons(obstacles, origin)
-
-
-def obstacles_from_spec(spec, origin: str) -> list:
-    """Polygons named by a scenario's ``[obstacles]`` table (file or builtin)."""
-    from ..io.coastline import load_builtin, polygons_from_geojson
-
-    if getattr(spec, "builtin", None):
-        return load_builtin(spec.builtin)
-    return polygons_from_geojson(spec.file)
-
-
 def _local_frame(geometry: str, latitude: float):
     """Scale factors (x, y) from coordinates to nm, near ``latitude``."""
     if geometry == "sphere":
@@ -76,17 +59,15 @@ def attach_obstacles(
 ):
     """Return ``problem`` with grown obstacles, its land raster, and snapped endpoints.
 
-    ``file`` names the obstacles in messages (default: the GeoJSON path when
-    ``obstacles`` is one). On the sphere, each polygon is moved by whole
+    ``obstacles`` are shapely polygons (or what ``polygons.as_polygons``
+    takes); ``file`` names them in messages. On the sphere, each polygon is moved by whole
     turns to the voyage's longitudes (a coastline in -180..180 serves a
     voyage written in 0..360).
     """
     import shapely.ops  # noqa: F401 - nearest_points
 
     origin = origin or problem.source
-    if file is None and (isinstance(obstacles, (str, bytes)) or hasattr(obstacles, "__fspath__")):
-        file = str(obstacles)
-    polygons = _as_polygons(obstacles, origin)
+    polygons = as_polygons(obstacles, origin)
     if problem.geometry == "sphere":
         polygons = on_voyage_turn(polygons, problem.start, problem.end)
     polygons = grow(polygons, clearance, problem.geometry)

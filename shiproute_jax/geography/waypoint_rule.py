@@ -92,3 +92,24 @@ def rule_violations(route, spacing: float, geometry, index: ObstacleIndex | None
         if any(_clear(index, a, b) for a, b in options):
             short.append(int(k))
     return {"long": long, "short": short}
+
+
+def carried_speeds(old_route, old_speeds, new_route) -> np.ndarray:
+    """The legs' speeds of ``new_route`` (the waypoint rule applied to ``old_route``) carried over from ``old_speeds``.
+
+    The rule only inserts waypoints on legs and drops waypoints, so each new
+    leg starts on an old leg: it keeps that leg's speed (a split leg's pieces
+    all keep its speed; a leg that replaces merged ones keeps the speed of
+    the first). ``(m - 1,)`` for a new route of ``m`` waypoints.
+    """
+    old_route, new_route = np.asarray(old_route, np.float64), np.asarray(new_route, np.float64)
+    old_speeds = np.asarray(old_speeds, np.float64)
+    starts = new_route[:-1]
+    a, b = old_route[:-1], old_route[1:]
+    along = b - a
+    span = np.maximum(np.sum(along * along, axis=1), 1e-300)
+    fraction = np.clip(np.einsum("mkc,kc->mk", starts[:, None, :] - a[None], along) / span, 0.0, 1.0)
+    gap = np.linalg.norm(starts[:, None, :] - (a[None] + fraction[..., None] * along[None]), axis=-1)
+    # A waypoint shared by two legs belongs to the one it starts.
+    gap = np.where(fraction >= 1.0 - 1e-12, gap + 1e-9, gap)
+    return old_speeds[np.argmin(gap, axis=1)]

@@ -20,6 +20,15 @@ Coordinates
   in the GPX ``<desc>``. Such a GPX file places the route near 0N 0E: the
   shape and the distances near the origin are right, the place is not.
 
+Voyages
+  A result with free speeds or a power model adds, per leg, ``speed_kn``
+  (through the water, before speed loss), ``power_kW`` (the leg's mean:
+  its energy over its hours) and ``energy_MWh``: lists in the GeoJSON
+  route's properties, values in each waypoint feature and CSV row (of the
+  leg that starts there), and GPX ``<extensions>`` (:mod:`.gpx`). The route
+  also carries ``speeds_kn`` (as the result JSON does), the objective's
+  weights and the arrival time, where the scenario sets them.
+
 Times
   ``eta_hours`` are hours since departure. When the problem has a departure
   datetime (taken as UTC), ETAs are also written as ISO-8601 UTC strings,
@@ -30,24 +39,26 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import pathlib
-import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from ..errors import ShiprouteError
-from .outputs import write_text_whole
-
-GPX_NAMESPACE = "http://www.topografix.com/GPX/1/1"
-GPX_SCHEMA_LOCATION = "http://www.topografix.com/GPX/1/1 http://www.topografix.com/GPX/1/1/gpx.xsd"
-CREATOR = "shiproute_jax"
-NM_PER_DEGREE = 60.0
-PLANE_MAPPING_NOTE = (
-    "plane geometry: positions in nautical miles mapped to degrees by lat = y/60, lon = x/60 "
-    "(equirectangular about (0, 0), 1 nm = 1 arc minute); not geographic positions"
+from .export_common import (
+    cost_parts,
+    departure_of,
+    eta_iso,
+    finite,
+    floats,
+    geometry_name,
+    json_text,
+    leg_arrays,
+    route_array,
+    voyage_legs,
+    voyage_properties,
+    write_document,
 )
+from .gpx import plane_to_latlon, route_gpx, write_gpx
 
 __all__ = [
     "json_text",
@@ -66,127 +77,6 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------
-# Helpers
-
-
-def _finite(value):
-    """A JSON-safe float: NaN and infinities become None (JSON has neither)."""
-    value = float(value)
-    return value if math.isfinite(value) else None
-
-
-def _floats(values) -> list:
-    return [_finite(v) for v in np.asarray(values, dtype=np.float64).reshape(-1)]
-
-
-def _geometry_name(problem, geometry=None) -> str:
-    if geometry is not None:
-        name = str(geometry)
-    elif problem is not None:
-        name = str(problem.geometry)
-    else:
-        name = "plane"
-    if name not in ("plane", "sphere"):
-        raise ShiprouteError(f"geometry must be 'plane' or 'sphere', got {name!r}")
-    return name
-
-
-def _departure(problem):
-    departure = None if problem is None else getattr(problem, "departure", None)
-    if departure is None:
-        return None
-    return np.datetime64(departure, "ms")
-
-
-def eta_iso(departure, eta_hours) -> list[str] | None:
-    """ETAs as ISO-8601 UTC strings (``...Z``, whole seconds), or None without a departure.
-
-    ``departure`` is a ``numpy.datetime64`` (or anything it accepts), taken as
-    UTC; ``eta_hours`` are hours since departure.
-    """
-    if departure is None:
-        return None
-    start = np.datetime64(departure, "ms")
-    stamps = []
-    for hours in np.asarray(eta_hours, dtype=np.float64).reshape(-1):
-        if not math.isfinite(hours):
-            stamps.append(None)
-            continue
-        milliseconds = int(round(hours * 3_600_000.0))
-        moment = start + np.timedelta64(milliseconds, "ms")
-        # Round to the nearest second (astype truncates towards the epoch).
-        moment = (moment + np.timedelta64(500, "ms")).astype("datetime64[s]")
-        stamps.append(np.datetime_as_string(moment, unit="s") + "Z")
-    return stamps
-
-
-def _route(result) -> np.ndarray:
-    route = np.asarray(result.route, dtype=np.float64)
-    if route.ndim != 2 or route.shape[1] != 2 or route.shape[0] < 1:
-        raise ShiprouteError(f"result route must be an (n, 2) array of positions, got shape {route.shape}")
-    return route
-
-
-def _legs(result, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Leg lengths and costs, each ``(n - 1,)`` (NaN where the result lacks them)."""
-    out = []
-    for name in ("leg_length_nm", "leg_cost"):
-        values = np.asarray(getattr(result, name, np.zeros(0)), dtype=np.float64).reshape(-1)
-        padded = np.full(max(n - 1, 0), np.nan)
-        k = min(values.size, padded.size)
-        padded[:k] = values[:k]
-        out.append(padded)
-    return out[0], out[1]
-
-
-def _cost(result) -> dict:
-    """The cost parts, S, T, C, length_nm first, as JSON-safe floats."""
-    order = [k for k in ("S", "T", "C", "length_nm") if k in result.cost]
-    order += [k for k in result.cost if k not in order]
-    return {key: _finite(result.cost[key]) for key in order}
-
-
-def _write(path, text: str, what: str, newline=None) -> pathlib.Path:
-    """Write ``text`` to ``path`` whole; an OS error becomes a one-line ShiprouteError naming the path."""
-    return write_text_whole(path, text, what, newline=newline)
-
-
-def _non_finite_entry(value, where: str = "") -> tuple[str, float] | None:
-    """The first NaN or infinity in a JSON-like value: ``(dotted path, number)``, or None."""
-    if isinstance(value, float):
-        return None if math.isfinite(value) else (where or "(the value)", value)
-    if isinstance(value, dict):
-        items = ((f"{where}.{key}" if where else str(key), item) for key, item in value.items())
-    elif isinstance(value, (list, tuple)):
-        items = ((f"{where}[{index}]", item) for index, item in enumerate(value))
-    else:
-        return None
-    for path, item in items:
-        found = _non_finite_entry(item, path)
-        if found is not None:
-            return found
-    return None
-
-
-def json_text(payload, what: str = "result", indent: int | None = 2) -> str:
-    """``payload`` as JSON text (with a final newline); a NaN or infinity is a ShiprouteError naming it.
-
-    JSON has no NaN or infinities (Python would write the non-standard
-    ``NaN``), so a non-finite number is an error that says where it was.
-    """
-    try:
-        return json.dumps(payload, indent=indent, allow_nan=False) + "\n"
-    except ValueError:
-        found = _non_finite_entry(payload)
-        if found is None:
-            raise
-        where, number = found
-        raise ShiprouteError(
-            f"{what}: {where} is {number!r}, not a finite number, so it cannot be written as JSON"
-        ) from None
-
-
-# --------------------------------------------------------------------------
 # JSON
 
 
@@ -197,7 +87,7 @@ def result_json(result) -> dict:
 
 def write_json(path, result) -> pathlib.Path:
     """Write :func:`result_json` to ``path`` (indented JSON, never NaN)."""
-    return _write(path, json_text(result_json(result), "result"), "JSON")
+    return write_document(path, json_text(result_json(result), "result"), "JSON")
 
 
 # --------------------------------------------------------------------------
@@ -224,10 +114,10 @@ def route_geojson(result, problem=None, *, waypoints: bool = True, initial: bool
     order), ``[x, y]`` nm on the plane (not geographic; ``geometry`` says so).
     Non-finite numbers are written as null.
     """
-    route = _route(result)
-    departure = _departure(problem)
+    route = route_array(result)
+    departure = departure_of(problem)
     etas = eta_iso(departure, result.eta_hours)
-    legs = _legs(result, route.shape[0])
+    legs = leg_arrays(result, route.shape[0])
     features = [_route_feature(result, problem, route, legs, departure, etas)]
     if waypoints:
         features += _waypoint_features(result, route, legs, etas)
@@ -238,23 +128,30 @@ def route_geojson(result, problem=None, *, waypoints: bool = True, initial: bool
 
 def _route_feature(result, problem, route, legs, departure, etas) -> dict:
     """The route as a LineString feature, with its times and costs as properties."""
-    geometry = _geometry_name(problem) if problem is not None else None
+    geometry = geometry_name(problem) if problem is not None else None
     legs_nm, legs_cost = legs
-    cost = _cost(result)
+    cost = cost_parts(result)
     properties = {
         "role": "route",
         "name": "optimal route",
-        "eta_hours": _floats(result.eta_hours),
+        "eta_hours": floats(result.eta_hours),
         "cost": cost,
         **{key: cost.get(key) for key in ("S", "T", "C", "length_nm")},
         "feasible": bool(result.feasible),
         "seed": int(result.seed),
-        "alpha": _finite(result.alpha),
+        "alpha": None if getattr(result, "objective", None) is not None else finite(result.alpha),
         "best_family": result.best_family,
         "waypoints": int(route.shape[0]),
-        "leg_length_nm": _floats(legs_nm),
-        "leg_cost": _floats(legs_cost),
+        "leg_length_nm": floats(legs_nm),
+        "leg_cost": floats(legs_cost),
     }
+    voyage = voyage_legs(result, route.shape[0])
+    if "speed_kn" in voyage:
+        properties["speeds_kn"] = floats(voyage["speed_kn"])
+    for name in ("power_kW", "energy_MWh"):
+        if name in voyage:
+            properties[f"leg_{name}"] = floats(voyage[name])
+    properties.update(voyage_properties(result))
     if geometry is not None:
         properties["geometry"] = geometry
         properties["units"] = "degrees (lon, lat)" if geometry == "sphere" else "nautical miles (x, y), not geographic"
@@ -263,16 +160,17 @@ def _route_feature(result, problem, route, legs, departure, etas) -> dict:
         properties["eta"] = etas
     return {
         "type": "Feature",
-        "geometry": {"type": "LineString", "coordinates": [_floats(p) for p in route]},
+        "geometry": {"type": "LineString", "coordinates": [floats(p) for p in route]},
         "properties": properties,
     }
 
 
 def _waypoint_features(result, route, legs, etas) -> list:
     """One Point feature per waypoint, with the leg that starts there."""
-    eta_hours = _floats(result.eta_hours)
+    eta_hours = floats(result.eta_hours)
     legs_nm, legs_cost = legs
     n = route.shape[0]
+    voyage = voyage_legs(result, n)
     features = []
     for i, point in enumerate(route):
         props = {
@@ -280,13 +178,14 @@ def _waypoint_features(result, route, legs, etas) -> list:
             "index": i,
             "name": f"WP{i:03d}",
             "eta_hours": eta_hours[i] if i < len(eta_hours) else None,
-            "leg_length_nm": _finite(legs_nm[i]) if i < n - 1 else None,
-            "leg_cost": _finite(legs_cost[i]) if i < n - 1 else None,
+            "leg_length_nm": finite(legs_nm[i]) if i < n - 1 else None,
+            "leg_cost": finite(legs_cost[i]) if i < n - 1 else None,
+            **{name: finite(values[i]) if i < n - 1 else None for name, values in voyage.items()},
         }
         if etas is not None and i < len(etas):
             props["eta"] = etas[i]
         features.append(
-            {"type": "Feature", "geometry": {"type": "Point", "coordinates": _floats(point)}, "properties": props}
+            {"type": "Feature", "geometry": {"type": "Point", "coordinates": floats(point)}, "properties": props}
         )
     return features
 
@@ -303,7 +202,7 @@ def _initial_features(result) -> list:
         features.append(
             {
                 "type": "Feature",
-                "geometry": {"type": "LineString", "coordinates": [_floats(p) for p in poly]},
+                "geometry": {"type": "LineString", "coordinates": [floats(p) for p in poly]},
                 "properties": {"role": "initial", "index": i, "family": family},
             }
         )
@@ -317,131 +216,7 @@ def geojson_text(result, problem=None, **options) -> str:
 
 def write_geojson(path, result, problem=None, **options) -> pathlib.Path:
     """Write :func:`route_geojson` to ``path``; options as for ``route_geojson``."""
-    return _write(path, geojson_text(result, problem, **options), "GeoJSON")
-
-
-# --------------------------------------------------------------------------
-# GPX
-
-
-def plane_to_latlon(points) -> np.ndarray:
-    """Plane positions ``(n, 2)`` in nm as ``(n, 2)`` ``(lat, lon)`` degrees: ``y/60, x/60``."""
-    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    return np.stack([points[:, 1] / NM_PER_DEGREE, points[:, 0] / NM_PER_DEGREE], axis=-1)
-
-
-def _wrap_lon(lon: np.ndarray) -> np.ndarray:
-    inside = (lon >= -180.0) & (lon < 180.0)
-    return np.where(inside, lon, np.mod(lon + 180.0, 360.0) - 180.0)
-
-
-def _gpx_positions(route: np.ndarray, geometry: str) -> np.ndarray:
-    """``(n, 2)`` (lat, lon) in GPX's ranges, or a ShiprouteError naming the point."""
-    if geometry == "sphere":
-        latlon = np.stack([route[:, 1], route[:, 0]], axis=-1)
-    else:
-        latlon = plane_to_latlon(route)
-    for i, (lat, lon) in enumerate(latlon):
-        if not (math.isfinite(lat) and math.isfinite(lon)):
-            raise ShiprouteError(f"waypoint {i} has a non-finite position {tuple(route[i])}: cannot write GPX")
-        if not -90.0 <= lat <= 90.0:
-            where = f"y = {route[i, 1]:g} nm maps to latitude {lat:g}" if geometry == "plane" else f"latitude {lat:g}"
-            raise ShiprouteError(f"waypoint {i}: {where}, outside [-90, 90]: cannot write GPX")
-    latlon[:, 1] = _wrap_lon(latlon[:, 1])
-    return latlon
-
-
-def _sub(parent, tag: str, text=None, **attributes):
-    element = ET.SubElement(parent, f"{{{GPX_NAMESPACE}}}{tag}", {k: str(v) for k, v in attributes.items()})
-    if text is not None:
-        element.text = str(text)
-    return element
-
-
-def route_gpx(result, problem=None, name: str | None = None) -> str:
-    """The route as a GPX 1.1 document (a string): one ``<rte>``, one ``<rtept>`` per waypoint.
-
-    Waypoints are named ``WP000``, ``WP001``...; each carries its ``<time>``
-    (ISO-8601 UTC) when the problem has a departure. On the plane, positions
-    are mapped to degrees as ``lat = y/60, lon = x/60`` (see the module
-    docstring) and the ``<desc>`` says so.
-    """
-    geometry = _geometry_name(problem)
-    latlon = _gpx_positions(_route(result), geometry)
-    etas = eta_iso(_departure(problem), result.eta_hours)
-    title = name or _gpx_title(getattr(problem, "source", "<python>"))
-    description = _gpx_description(result, geometry)
-    ET.register_namespace("", GPX_NAMESPACE)
-    ET.register_namespace("xsi", "http://www.w3.org/2001/XMLSchema-instance")
-    root = ET.Element(
-        f"{{{GPX_NAMESPACE}}}gpx",
-        {
-            "version": "1.1",
-            "creator": CREATOR,
-            "{http://www.w3.org/2001/XMLSchema-instance}schemaLocation": GPX_SCHEMA_LOCATION,
-        },
-    )
-    # Element order follows the GPX 1.1 schema (metadataType, rteType, wptType).
-    _gpx_metadata(root, title, description, latlon, etas)
-    _gpx_route_points(root, title, description, latlon, etas)
-    ET.indent(root, space="  ")
-    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
-
-
-def _gpx_title(source) -> str:
-    return "shiproute_jax route" + ("" if source in (None, "", "<python>") else f" ({pathlib.Path(source).name})")
-
-
-def _gpx_description(result, geometry: str) -> str:
-    """One line of the route's cost, alpha, feasibility, seed and family (and the plane's mapping to degrees)."""
-    cost = _cost(result)
-
-    def fmt(value):
-        return "nan" if value is None else f"{value:.6g}"
-
-    summary = (
-        f"shiproute_jax optimal route: S = {fmt(cost.get('S'))}, T = {fmt(cost.get('T'))} h, "
-        f"C = {fmt(cost.get('C'))}, length = {fmt(cost.get('length_nm'))} nm, alpha = {fmt(_finite(result.alpha))}, "
-        f"feasible = {str(bool(result.feasible)).lower()}, seed = {int(result.seed)}, family = {result.best_family}"
-    )
-    return f"{summary}; {PLANE_MAPPING_NOTE}" if geometry == "plane" else summary
-
-
-def _gpx_metadata(root, title: str, description: str, latlon, etas) -> None:
-    """``<metadata>``: name, description, departure time, bounds."""
-    metadata = _sub(root, "metadata")
-    _sub(metadata, "name", title)
-    _sub(metadata, "desc", description)
-    if etas is not None:
-        _sub(metadata, "time", etas[0])
-    lat_min, lon_min = latlon.min(axis=0)
-    lat_max, lon_max = latlon.max(axis=0)
-    _sub(
-        metadata,
-        "bounds",
-        minlat=f"{lat_min:.9f}",
-        minlon=f"{lon_min:.9f}",
-        maxlat=f"{lat_max:.9f}",
-        maxlon=f"{lon_max:.9f}",
-    )
-
-
-def _gpx_route_points(root, title: str, description: str, latlon, etas) -> None:
-    """``<rte>``: its name, description and source, then one named ``<rtept>`` per waypoint, timed when known."""
-    rte = _sub(root, "rte")
-    _sub(rte, "name", title)
-    _sub(rte, "desc", description)
-    _sub(rte, "src", CREATOR)
-    for i, (lat, lon) in enumerate(latlon):
-        point = _sub(rte, "rtept", lat=f"{lat:.9f}", lon=f"{lon:.9f}")
-        if etas is not None and i < len(etas) and etas[i] is not None:
-            _sub(point, "time", etas[i])
-        _sub(point, "name", f"WP{i:03d}")
-
-
-def write_gpx(path, result, problem=None, name: str | None = None) -> pathlib.Path:
-    """Write :func:`route_gpx` to ``path`` (UTF-8)."""
-    return _write(path, route_gpx(result, problem, name=name), "GPX")
+    return write_document(path, geojson_text(result, problem, **options), "GeoJSON")
 
 
 # --------------------------------------------------------------------------
@@ -449,18 +224,20 @@ def write_gpx(path, result, problem=None, name: str | None = None) -> pathlib.Pa
 
 
 def route_csv(result, problem=None, *, geometry: str | None = None) -> str:
-    """The route as CSV text: ``index,x,y,eta_hours,leg_length_nm,leg_cost``.
+    """The route as CSV text: ``index,x,y,eta_hours,leg_length_nm,leg_cost``, then the voyage's columns.
 
-    On the sphere the position columns are ``lon,lat``. The geometry comes
+    A voyage adds ``speed_kn``, ``power_kW`` and ``energy_MWh`` of the leg
+    (:func:`~.export_common.voyage_legs`, those the result has). On the
+    sphere the position columns are ``lon,lat``. The geometry comes
     from ``geometry`` or the problem (default: plane). The leg columns
     describe the leg that starts at the waypoint, so they are empty on the
     last row. Numbers are written in full (``repr``) precision.
     """
-    geometry = _geometry_name(problem, geometry)
-    route = _route(result)
+    geometry = geometry_name(problem, geometry)
+    route = route_array(result)
     n = route.shape[0]
     eta = np.asarray(result.eta_hours, dtype=np.float64).reshape(-1)
-    legs_nm, legs_cost = _legs(result, n)
+    legs_nm, legs_cost = leg_arrays(result, n)
 
     def cell(value):
         return "" if value is None or not math.isfinite(value) else repr(float(value))
@@ -468,7 +245,8 @@ def route_csv(result, problem=None, *, geometry: str | None = None) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     position = ["lon", "lat"] if geometry == "sphere" else ["x", "y"]
-    writer.writerow(["index", *position, "eta_hours", "leg_length_nm", "leg_cost"])
+    voyage = voyage_legs(result, n)
+    writer.writerow(["index", *position, "eta_hours", "leg_length_nm", "leg_cost", *voyage])
     for i in range(n):
         last = i == n - 1
         writer.writerow(
@@ -479,6 +257,7 @@ def route_csv(result, problem=None, *, geometry: str | None = None) -> str:
                 cell(eta[i]) if i < eta.size else "",
                 "" if last else cell(legs_nm[i]),
                 "" if last else cell(legs_cost[i]),
+                *("" if last else cell(values[i]) for values in voyage.values()),
             ]
         )
     return buffer.getvalue()
@@ -486,4 +265,4 @@ def route_csv(result, problem=None, *, geometry: str | None = None) -> str:
 
 def write_csv(path, result, problem=None, *, geometry: str | None = None) -> pathlib.Path:
     """Write :func:`route_csv` to ``path``."""
-    return _write(path, route_csv(result, problem, geometry=geometry), "CSV", newline="")
+    return write_document(path, route_csv(result, problem, geometry=geometry), "CSV", newline="")

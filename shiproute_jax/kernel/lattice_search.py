@@ -45,11 +45,16 @@ def edge_costs(edges: LegGeometry, neighbours, node, hours, params: CostParams, 
     legs = price_pieces(
         jax.tree_util.tree_map(lambda a: a[node], edges), jnp.broadcast_to(hours, heads.shape), params, field, model
     )
-    comfort = legs.comfort
+    comfort, energy = legs.comfort, legs.energy
     if model.layout.members > 1:
         # "worst" is not additive along a path; the search ranks by the expected cost.
         comfort = combine_members(comfort, params.member_weights, "mean")
-    cost = params.alpha * legs.hours + (1.0 - params.alpha) * comfort
+        energy = None if energy is None else combine_members(energy, params.member_weights, "mean")
+    cost = params.time_weight * legs.hours + params.comfort_weight * comfort
+    if model.power:
+        cost = cost + params.voyage.energy_weight * energy
+    if model.limits:  # an edge into weather above a limit costs as the kernel charges it
+        cost = cost + params.voyage.limit_weight * legs.limit_excess
     # Dijkstra needs non-negative edges; a negative leg (linear model) counts as free.
     cost = jnp.maximum(cost, 0.0)
     return jnp.where((heads >= 0) & legs.inside & legs.headway, cost, jnp.inf), legs.hours

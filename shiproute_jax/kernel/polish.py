@@ -16,6 +16,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
+from .acceptance import voyage_penalty
 from .cost import CostModel, evaluate_route
 from .land import legs_shortfall
 from .moves import Context, make_chain
@@ -38,8 +39,8 @@ def _land_penalty(points, count, context: Context, scale, sphere: bool):
     return scale * jnp.sum(jnp.where(real, jnp.square(shortfall), 0.0))
 
 
-def polish_route(points, count, context: Context, model: CostModel, has_land: bool, steps: int, max_leg):
-    """Minimise ``S`` over normal offsets of the interior waypoints of one route.
+def polish_route(points, count, speeds, context: Context, model: CostModel, has_land: bool, steps: int, max_leg):
+    """Minimise ``S`` over normal offsets of the interior waypoints of one route (its legs' ``speeds`` kept).
 
     Returns ``(points, chain)``: the polished route and its exact evaluation,
     or the original route if the polish did not improve a feasible cost.
@@ -48,7 +49,7 @@ def polish_route(points, count, context: Context, model: CostModel, has_land: bo
     index = jnp.arange(capacity)
     interior = (index > 0) & (index < count - 1)
     phi = normal_angles(points, count, model.geometry)
-    start = make_chain(points, count, context, model, has_land, max_leg)
+    start = make_chain(points, count, context, model, has_land, max_leg, speeds=speeds)
     scale = jnp.abs(start.evaluation.S) + 1.0
 
     def route_of(offsets):
@@ -57,8 +58,10 @@ def polish_route(points, count, context: Context, model: CostModel, has_land: bo
 
     def objective(offsets):
         candidate = route_of(offsets)
-        evaluation = evaluate_route(candidate, count, context.params, context.field, model)
+        evaluation = evaluate_route(candidate, count, context.params, context.field, model, speeds=speeds)
         value = evaluation.S + scale * jnp.sum(jnp.square(jnp.maximum(evaluation.lengths - 0.98 * max_leg, 0.0)))
+        if model.deadline or model.limits:
+            value = value + voyage_penalty(evaluation.late_hours, evaluation.limit_excess, context.params, model)
         if has_land:
             value = value + _land_penalty(candidate, count, context, scale, model.geometry.name == "sphere")
         return value
@@ -83,17 +86,18 @@ def polish_route(points, count, context: Context, model: CostModel, has_land: bo
     offsets = jnp.zeros((capacity,), points.dtype)
     (offsets, _), _ = jax.lax.scan(step, (offsets, optimiser.init(offsets)), None, length=steps)
     offsets = jnp.where(jnp.isfinite(offsets), offsets, 0.0)
-    polished = make_chain(route_of(offsets), count, context, model, has_land, max_leg)
+    polished = make_chain(route_of(offsets), count, context, model, has_land, max_leg, speeds=speeds)
     improved = polished.feasible & (polished.energy < jnp.where(start.feasible, start.energy, jnp.inf))
     chain = jax.tree_util.tree_map(lambda new, old: jnp.where(improved, new, old), polished, start)
     return chain.points, chain
 
 
 @functools.partial(jax.jit, static_argnames=("model", "has_land", "steps"))
-def polish_routes(points, count, context: Context, model: CostModel, has_land: bool, steps: int, max_leg):
-    """``polish_route`` for a batch: ``points[(P, n, 2)]``, ``context.params`` leading ``(P,)``."""
+def polish_routes(points, count, speeds, context: Context, model: CostModel, has_land: bool, steps: int, max_leg):
+    """``polish_route`` for a batch: ``points[(P, n, 2)]``, ``speeds[(P, n)]``, ``context.params`` leading ``(P,)``."""
     batch_context = Context(params=0, field=None, land=None)
     polish = jax.vmap(
-        lambda p, c, ctx: polish_route(p, c, ctx, model, has_land, steps, max_leg), in_axes=(0, 0, batch_context)
+        lambda p, c, s, ctx: polish_route(p, c, s, ctx, model, has_land, steps, max_leg),
+        in_axes=(0, 0, 0, batch_context),
     )
-    return polish(points, count, context)
+    return polish(points, count, speeds, context)

@@ -7,6 +7,8 @@ and cost nothing without a branch (docs/model.md, Route: start and end never mov
 
 from __future__ import annotations
 
+import math
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -22,6 +24,11 @@ def pad_route(points: np.ndarray, capacity: int) -> tuple[np.ndarray, int]:
     padded[:count] = points
     padded[count:] = points[-1]
     return padded, count
+
+
+def padded_size(count: int) -> int:
+    """Padded length for a route of ``count`` points: powers of two from 128, so few shapes compile."""
+    return max(128, 1 << int(math.ceil(math.log2(max(count, 2)))))
 
 
 def densify(polyline, spacing: float, geometry, max_points: int | None = None) -> np.ndarray:
@@ -49,18 +56,24 @@ def straight_route(start, end, spacing: float, geometry) -> np.ndarray:
     return densify(np.array([start, end], dtype=np.float64), spacing, geometry)
 
 
-def _compact(points, keep):
-    """Move kept points to the front, pad with the last kept one."""
-    capacity = points.shape[0]
+def _compact(values, keep):
+    """Move kept rows of ``values`` (points, or speeds) to the front, pad with the last kept one."""
+    capacity = values.shape[0]
     target = jnp.where(keep, jnp.cumsum(keep) - 1, capacity)
-    compacted = jnp.zeros_like(points).at[target].set(points, mode="drop")
+    compacted = jnp.zeros_like(values).at[target].set(values, mode="drop")
     count = jnp.sum(keep)
     last = compacted[count - 1]
-    return jnp.where((jnp.arange(capacity) < count)[:, None], compacted, last), count
+    index = jnp.arange(capacity) < count
+    return jnp.where(index.reshape(index.shape + (1,) * (values.ndim - 1)), compacted, last), count
 
 
-def merge_close(points, count, spacing, geometry):
-    """Drop interior waypoints closer than ``spacing / 2`` to the previous kept one or to the end."""
+def merge_close(points, count, spacing, geometry, speeds=None):
+    """Drop interior waypoints closer than ``spacing / 2`` to the previous kept one or to the end.
+
+    ``speeds[(n,)]`` (leg k's in slot k) follow their waypoints: a merged leg
+    sails at the speed of the leg that starts at its first (kept) waypoint.
+    Returns ``(points, count)``, or ``(points, count, speeds)`` with speeds.
+    """
     capacity = points.shape[0]
     index = jnp.arange(capacity, dtype=jnp.int32)
     end = points[count - 1]
@@ -73,13 +86,18 @@ def merge_close(points, count, spacing, geometry):
 
     _, keep_interior = jax.lax.scan(step, jnp.int32(0), index[1:])
     keep = jnp.concatenate([jnp.array([True]), keep_interior]) | (index == count - 1)
-    return _compact(points, keep)
+    merged, new_count = _compact(points, keep)
+    if speeds is None:
+        return merged, new_count
+    return merged, new_count, _compact(speeds, keep)[0]
 
 
-def split_long(points, count, spacing, geometry):
+def split_long(points, count, spacing, geometry, speeds=None):
     """Split every segment longer than ``2 spacing`` into ``ceil(d / spacing)`` equal pieces.
 
     If the result would not fit the capacity, the route is returned unchanged.
+    ``speeds[(n,)]``: the pieces of a split leg keep its speed. Returns
+    ``(points, count)``, or ``(points, count, speeds)`` with speeds.
     """
     capacity = points.shape[0]
     lengths, _ = geometry.segments(points)
@@ -95,10 +113,17 @@ def split_long(points, count, spacing, geometry):
     end_point = points[count - 1]
     split = jnp.where((slots < new_count - 1)[:, None], split, end_point)
     fits = new_count <= capacity
-    return jnp.where(fits, split, points), jnp.where(fits, new_count, count)
+    if speeds is None:
+        return jnp.where(fits, split, points), jnp.where(fits, new_count, count)
+    last_speed = speeds[jnp.maximum(count - 2, 0)]
+    split_speeds = jnp.where(slots < new_count - 1, speeds[segment], last_speed)
+    return jnp.where(fits, split, points), jnp.where(fits, new_count, count), jnp.where(fits, split_speeds, speeds)
 
 
-def adapt_waypoints(points, count, spacing, geometry):
-    """The paper's rule: merge below ``L_d / 2``, then split above ``2 L_d``."""
-    points, count = merge_close(points, count, spacing, geometry)
-    return split_long(points, count, spacing, geometry)
+def adapt_waypoints(points, count, spacing, geometry, speeds=None):
+    """The paper's rule: merge below ``L_d / 2``, then split above ``2 L_d`` (``speeds`` follow, when given)."""
+    if speeds is None:
+        points, count = merge_close(points, count, spacing, geometry)
+        return split_long(points, count, spacing, geometry)
+    points, count, speeds = merge_close(points, count, spacing, geometry, speeds)
+    return split_long(points, count, spacing, geometry, speeds)

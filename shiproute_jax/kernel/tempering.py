@@ -8,11 +8,9 @@ paper's single moves, plus smooth bumps) followed by a non-reversible
 deterministic even/odd (DEO) swap between neighbouring temperatures.
 Swaps exchange temperature *indices*, not routes (as in Pigeons.jl).
 
-Between rounds, on the host, :func:`adapt` re-spaces the ladder so that swap
-rejection is even along it (Syed et al., JRSSB 2021), tunes step sizes to
-their target acceptance and may cool the whole ladder (the paper's annealing
-schedule, i.e. annealed tempering); :func:`stalled` says when to stop. Every
-number that changes between rounds is an array: nothing recompiles.
+Between rounds, on the host, ``ladder.adapt`` re-spaces the ladder and tunes
+the step sizes (``kernel/ladder.py``). Every number that changes between
+rounds is an array: nothing recompiles.
 """
 
 from __future__ import annotations
@@ -23,21 +21,17 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from .cost import CostModel
-from .moves import Chain, Context, Shift, bump_move, make_chain, single_move, sweep_move
+from .moves import Chain, Context, Shift, SpeedStep, bump_move, make_chain, single_move, speed_move, sweep_move
 from .route import adapt_waypoints
-
-TARGET_ACCEPTANCE = 0.3
-TARGET_BUMP_ACCEPTANCE = 0.2
 
 
 @dataclass(frozen=True)
 class TemperingConfig:
     """Static loop-length and move choices of the compiled round (hashable).
 
-    Derived from ``OptimiserConfig.kernel()``; shapes (problems, levels,
+    Derived from the optimiser's settings by ``annealing.tempering_config``; shapes (problems, levels,
     waypoints) come from the arrays.
     """
 
@@ -45,6 +39,8 @@ class TemperingConfig:
     move: str = "sweep"
     single_moves_per_step: int = 8
     bumps_per_step: int = 1
+    speed_moves_per_step: int = 0  # speed bumps per step (free speeds only) ...
+    speed_every: int = 2  # ... on every second step: a speed move prices a whole route, as a bump does
 
 
 class Schedule(NamedTuple):
@@ -58,6 +54,8 @@ class Schedule(NamedTuple):
     max_leg_nm: jax.Array  # () the paper's split limit 2 L_d; longer legs are refused
     min_leg_nm: jax.Array = 0.0  # () the merge limit L_d / 2 in the refinement: sweeps never shorten a leg below it
     active: jax.Array | None = None  # (G,) bool: groups still drawing work (None: all; a frozen group stands still)
+    speed_step: jax.Array | None = None  # (G, K) log-speed scale of the speed move (free speeds only)
+    speed_fraction: jax.Array | float = 1.0  # () probability that a step tries its speed moves
 
 
 class TemperingState(NamedTuple):
@@ -67,6 +65,7 @@ class TemperingState(NamedTuple):
     level: jax.Array  # (G, K) temperature level held by each chain slot
     best_points: jax.Array  # (G, K, n, 2)
     best_count: jax.Array  # (G, K)
+    best_speeds: jax.Array  # (G, K, n) the legs' speeds of the best route
     best_energy: jax.Array  # (G, K)
     best_S: jax.Array  # (G, K) the cost S of the best route (without the land penalty)
     best_clear: jax.Array  # (G, K) bool: that route is provably clear of land
@@ -85,12 +84,14 @@ class RoundStats(NamedTuple):
     swap_attempts: jax.Array
     proposals: jax.Array  # () waypoint proposals made (all chains)
     evaluations: jax.Array  # () exact route evaluations made (all chains)
+    speed_accepted: jax.Array | float = 0.0  # (G, K) speed moves (zero without free speeds)
+    speed_proposed: jax.Array | float = 0.0
 
 
 def _zeros_stats(G, K):
     f = jnp.zeros((G, K), jnp.float32)
     p = jnp.zeros((G, K - 1), jnp.float32)
-    return RoundStats(f, f, f, f, p, p, jnp.zeros((), jnp.float32), jnp.zeros((), jnp.float32))
+    return RoundStats(f, f, f, f, p, p, jnp.zeros((), jnp.float32), jnp.zeros((), jnp.float32), f, f)
 
 
 def _per_level(level, values, K):
@@ -154,6 +155,11 @@ def _bump(key, chain, temperature, bump_nm, context, index, probability, max_leg
     return bump_move(key, chain, temperature, bump_nm, probability, context, model, has_land, max_leg)
 
 
+def _speed(key, chain, temperature, log_step, context, index, probability, max_leg, model, has_land):
+    del index
+    return speed_move(key, chain, SpeedStep(temperature, log_step, probability), context, model, has_land, max_leg)
+
+
 def _take_level(table, level):
     return jnp.take_along_axis(table, level, axis=1)
 
@@ -167,10 +173,10 @@ def _step(
     # Each chain and each group draws from its own stream, so a problem's
     # result does not depend on what else shares the batch.
     n_local = 2 if config.move == "sweep" else config.single_moves_per_step
-    n_keys = 1 + n_local + config.bumps_per_step
+    n_keys = 1 + n_local + config.bumps_per_step + config.speed_moves_per_step
     chain_keys = jax.vmap(jax.vmap(lambda k: jax.random.split(k, n_keys)))(state.chain_keys)
     group_keys = jax.vmap(lambda k: jax.random.split(k, 2))(state.group_keys)
-    chains, counts = _explore(chain_keys, state, schedule, context, config, model, has_land)
+    chains, counts = _explore(chain_keys, state, schedule, context, config, model, has_land, step_index)
     level, rejection, attempts = jax.vmap(swap_group, in_axes=(0, 0, 0, 0, None))(
         group_keys[:, 1], chains.energy, state.level, schedule.temperature, step_index % 2
     )
@@ -193,7 +199,8 @@ def _step(
         chains,
     )
     groups = G if active is None else jnp.sum(active)
-    evaluations = groups * K * (n_local + config.bumps_per_step)
+    speed_moves = jnp.where(step_index % config.speed_every == 0, config.speed_moves_per_step, 0)
+    evaluations = groups * K * (n_local + config.bumps_per_step + speed_moves)
     return (state, _accumulate(stats, state.level, counts, rejection, attempts, evaluations, K)), None
 
 
@@ -202,8 +209,8 @@ def _where_groups(active, new, old):
     return jnp.where(active.reshape(active.shape + (1,) * (new.ndim - 1)), new, old)
 
 
-def _explore(chain_keys, state: TemperingState, schedule: Schedule, context, config, model, has_land):
-    """The step's local moves on every chain: ``(chains, [accepted, proposed, bump accepted, bump proposed])``."""
+def _explore(chain_keys, state: TemperingState, schedule: Schedule, context, config, model, has_land, step_index):
+    """The step's local moves on every chain: ``(chains, [accepted, proposed, bump ..., speed ...])``."""
     chains = state.chains
     temperature = _take_level(schedule.temperature, state.level)
     step_nm = _take_level(schedule.step_nm, state.level)
@@ -232,12 +239,29 @@ def _explore(chain_keys, state: TemperingState, schedule: Schedule, context, con
     chains, accepted, proposed = repeat(local, step_nm, 1, n_local, chains)
     bump = functools.partial(_bump, probability=schedule.bump_fraction, **common)
     chains, bump_acc, bump_prop = repeat(bump, bump_nm, 1 + n_local, config.bumps_per_step, chains)
-    return chains, [accepted, proposed, bump_acc, bump_prop]
+    counts = [accepted, proposed, bump_acc, bump_prop]
+    if config.speed_moves_per_step:
+        speed = functools.partial(_speed, probability=schedule.speed_fraction, **common)
+        log_step = _take_level(schedule.speed_step, state.level)
+        first = 1 + n_local + config.bumps_per_step
+
+        def speeds(chains):
+            return repeat(speed, log_step, first, config.speed_moves_per_step, chains)
+
+        def rest(chains):
+            zeros = jnp.zeros((G, K), jnp.int32)
+            return chains, zeros, zeros
+
+        # The step index is one for the whole batch, so only the branch taken runs.
+        chains, speed_acc, speed_prop = jax.lax.cond(step_index % config.speed_every == 0, speeds, rest, chains)
+        counts += [speed_acc, speed_prop]
+    return chains, counts
 
 
 def _accumulate(stats: RoundStats, level, counts, rejection, attempts, evaluations, K) -> RoundStats:
     """``stats`` plus one step's counts, per level held after the swap."""
-    accepted, proposed, bump_acc, bump_prop = counts
+    accepted, proposed, bump_acc, bump_prop = counts[:4]
+    speed_acc, speed_prop = counts[4:] if len(counts) > 4 else (None, None)
     return RoundStats(
         move_accepted=stats.move_accepted + _per_level(level, accepted, K),
         move_proposed=stats.move_proposed + _per_level(level, proposed, K),
@@ -247,6 +271,8 @@ def _accumulate(stats: RoundStats, level, counts, rejection, attempts, evaluatio
         swap_attempts=stats.swap_attempts + attempts,
         proposals=stats.proposals + jnp.sum(proposed).astype(jnp.float32),
         evaluations=stats.evaluations + jnp.asarray(evaluations, jnp.float32),
+        speed_accepted=stats.speed_accepted + (0.0 if speed_acc is None else _per_level(level, speed_acc, K)),
+        speed_proposed=stats.speed_proposed + (0.0 if speed_prop is None else _per_level(level, speed_prop, K)),
     )
 
 
@@ -258,6 +284,7 @@ def _record_best(state: TemperingState, chains: Chain) -> TemperingState:
         chains=chains,
         best_points=jnp.where(better[..., None, None], chains.points, state.best_points),
         best_count=jnp.where(better, chains.count, state.best_count),
+        best_speeds=jnp.where(better[..., None], chains.speeds, state.best_speeds),
         best_energy=jnp.where(better, chains.energy, state.best_energy),
         best_S=jnp.where(better, chains.evaluation.S, state.best_S),
         best_clear=jnp.where(better, clear, state.best_clear),
@@ -291,19 +318,26 @@ def tempering_round(
 
 
 @functools.partial(jax.jit, static_argnames=("model", "has_land"))
-def build_chains(points, count, spacing, context: Context, model: CostModel, has_land: bool) -> Chain:
+def build_chains(points, count, spacing, context: Context, model: CostModel, has_land: bool, speeds=None) -> Chain:
     """Chains for ``points[(G, K, n, 2)]`` after the paper's split/merge rule, evaluated exactly.
 
+    ``speeds[(G, K, n)]``: each leg's speed through the water, following its
+    waypoints through the rule (None: every leg at its group's ``params.speed``).
     One compiled function serves both the initial routes (already at spacing,
     so the rule leaves them be) and the periodic re-adaptation.
     """
 
-    def one(points, count, ctx):
-        points, count = adapt_waypoints(points, count, spacing, model.geometry)
-        return make_chain(points, count, ctx, model, has_land)
+    def one(points, count, speeds, ctx):
+        if speeds is None:
+            speeds = jnp.broadcast_to(jnp.asarray(ctx.params.speed, points.dtype), points.shape[:1])
+        points, count, speeds = adapt_waypoints(points, count, spacing, model.geometry, speeds)
+        return make_chain(points, count, ctx, model, has_land, speeds=speeds)
 
-    make = jax.vmap(jax.vmap(one, in_axes=(0, 0, CONTEXT_AXES[1])), in_axes=(0, 0, CONTEXT_AXES[0]))
-    return make(points, count, context)
+    speed_axis = None if speeds is None else 0
+    make = jax.vmap(
+        jax.vmap(one, in_axes=(0, 0, speed_axis, CONTEXT_AXES[1])), in_axes=(0, 0, speed_axis, CONTEXT_AXES[0])
+    )
+    return make(points, count, speeds, context)
 
 
 @jax.jit
@@ -322,6 +356,7 @@ def init_state(group_keys, chains: Chain) -> TemperingState:
         level=level,
         best_points=chains.points,
         best_count=chains.count,
+        best_speeds=chains.speeds,
         best_energy=jnp.full((G, K), jnp.inf, chains.energy.dtype),
         best_S=jnp.full((G, K), jnp.inf, chains.energy.dtype),
         best_clear=jnp.zeros((G, K), bool),
@@ -335,163 +370,3 @@ def init_state(group_keys, chains: Chain) -> TemperingState:
 def replace_chains(state: TemperingState, chains: Chain) -> TemperingState:
     """Swap in re-adapted chains, keeping each slot's best route so far."""
     return _record_best(state, chains)
-
-
-def adapt_ladder(temperature: np.ndarray, rejection: np.ndarray) -> np.ndarray:
-    """Re-space one ladder so that the cumulative swap rejection is even along it.
-
-    ``temperature[(K,)]`` ascending from coldest; ``rejection[(K-1,)]`` the
-    mean rejection probability between neighbours. Endpoints stay fixed; the
-    barrier is interpolated linearly in log temperature (Syed et al. 2021).
-    """
-    K = temperature.shape[0]
-    if K < 3:
-        return temperature
-    barrier = np.concatenate([[0.0], np.cumsum(np.clip(rejection, 1e-6, 1.0))])
-    log_t = np.log(temperature)
-    targets = np.linspace(0.0, barrier[-1], K)
-    return np.exp(np.interp(targets, barrier, log_t))
-
-
-def global_barrier(rejection: np.ndarray) -> float:
-    """Lambda: the summed rejection along the ladder (about 2 Lambda + 1 levels suit)."""
-    return float(np.sum(rejection))
-
-
-class Ladder(NamedTuple):
-    """The host-side knobs of every chain slot between rounds (NumPy, ``(G, K)`` unless noted).
-
-    relative: temperatures relative to each group's cost ``scale`` (``(G,)``).
-    step_nm, bump_nm: proposal scales of the waypoint shift and the bump.
-    """
-
-    relative: np.ndarray
-    scale: np.ndarray
-    step_nm: np.ndarray
-    bump_nm: np.ndarray
-
-    @property
-    def temperature(self) -> np.ndarray:
-        return self.relative * self.scale[:, None]
-
-
-class AdaptSettings(NamedTuple):
-    """How :func:`adapt` moves the ladder (from the optimiser's settings)."""
-
-    replicas: int  # groups of one problem are consecutive and pool their statistics
-    spacing_nm: float  # the waypoint spacing L_d; step sizes stay within its multiples
-    cooling: float
-    adapt_ladder: bool
-    max_span: float = 3e3  # the widest hottest/coldest ratio (the configured t_hot / t_cold)
-
-
-SWAP_TARGET = 0.3  # the mean swap acceptance the ladder's span is steered to
-
-
-def init_ladder(scale, levels: int, t_cold: float, t_hot: float, spacing_nm: float) -> Ladder:
-    """Geometric temperatures from ``t_cold`` to ``t_hot`` times each group's ``scale``; steps that grow with them."""
-    relative = np.geomspace(t_cold, t_hot, levels) if levels > 1 else np.array([t_cold])
-    step = spacing_nm * np.clip(0.5 * np.sqrt(relative / t_hot), 1e-3, 0.5)
-    G = np.shape(scale)[0]
-    return Ladder(
-        np.tile(relative, (G, 1)), np.asarray(scale, np.float64), np.tile(step, (G, 1)), np.tile(2.0 * step, (G, 1))
-    )
-
-
-def adapt(ladder: Ladder, stats: RoundStats, settings: AdaptSettings) -> Ladder:
-    """The ladder after a round: steps tuned to their target acceptance, levels re-spaced, then cooled.
-
-    ``stats`` is the round's statistics as NumPy arrays. Replicas of a problem
-    pool their counts, so they share one ladder.
-    """
-    R = settings.replicas
-    P = ladder.relative.shape[0] // R
-    pooled = lambda a: np.repeat(a.reshape(P, R, -1).sum(1), R, axis=0)  # noqa: E731 - per group, pooled over replicas
-    move_rate = pooled(stats.move_accepted) / np.maximum(pooled(stats.move_proposed), 1)
-    bump_rate = pooled(stats.bump_accepted) / np.maximum(pooled(stats.bump_proposed), 1)
-    step = np.clip(
-        ladder.step_nm * np.exp(2.0 * (move_rate - TARGET_ACCEPTANCE)),
-        1e-5 * settings.spacing_nm,
-        2.0 * settings.spacing_nm,
-    )
-    bump = np.clip(
-        ladder.bump_nm * np.exp(2.0 * (bump_rate - TARGET_BUMP_ACCEPTANCE)),
-        1e-5 * settings.spacing_nm,
-        5.0 * settings.spacing_nm,
-    )
-    relative = ladder.relative
-    if settings.adapt_ladder and relative.shape[1] > 2:
-        rejection = pooled(stats.swap_rejection) / np.maximum(pooled(stats.swap_attempts), 1)
-        relative = np.stack([adapt_ladder(t, r) for t, r in zip(relative, rejection)])
-        relative = _respan(relative, 1.0 - rejection.mean(axis=1), settings.max_span)
-    return Ladder(relative * settings.cooling, ladder.scale, step, bump)
-
-
-def _respan(relative: np.ndarray, swap_acceptance: np.ndarray, max_span: float) -> np.ndarray:
-    """Narrow (or widen) each ladder about its coldest level so that neighbours keep swapping.
-
-    A route of ``n`` waypoints has about ``2 n`` degrees of freedom, so
-    neighbouring levels swap only when their temperatures are within a few
-    ``1 / sqrt(n)`` of each other: a ladder spread wider than its levels can
-    bridge never mixes (no round trips), and its hot levels are wasted work.
-    """
-    log_t = np.log(relative)
-    span = log_t[:, -1:] - log_t[:, :1]
-    # Proportional steering of the log-span: halved at most, widened by 30 % at most per round.
-    factor = np.clip((swap_acceptance + 0.05) / (SWAP_TARGET + 0.05), 0.5, 1.3)[:, None]
-    new_span = np.clip(span * factor, np.log(1.02), np.log(max_span))
-    scale = np.where(span > 0, new_span / np.maximum(span, 1e-12), 1.0)
-    return np.exp(log_t[:, :1] + (log_t - log_t[:, :1]) * scale)
-
-
-def stalled(history, patience: int, min_rounds: int) -> bool:
-    """No problem's best improved by more than 1e-7 relative over the last ``patience`` rounds.
-
-    ``history`` lists each round's ``(P,)`` best energies; nothing stops
-    before ``min_rounds`` rounds, or while a problem has no finite best.
-    """
-    if patience <= 0 or len(history) <= max(patience, min_rounds):
-        return False
-    then, now = np.asarray(history[-1 - patience]), np.asarray(history[-1])
-    if not np.all(np.isfinite(now)):
-        return False
-    gain = np.where(np.isfinite(then), then - now, np.inf)
-    return bool(np.all(gain <= 1e-7 * np.maximum(np.abs(now), 1e-12)))
-
-
-# A float32 energy is a sum over some hundred pieces, each rounded to 2^-24
-# relative: gains below about 64 ulps (7.6e-6 relative) are rounding noise, not
-# progress, and a problem whose best moves by less has converged.
-CONVERGED_TOLERANCE = 64 * float(np.finfo(np.float32).eps)
-
-
-def converged(history, replica_best, patience: int, min_rounds: int, tolerance: float = CONVERGED_TOLERANCE):
-    """Per problem: its best has stalled and its replicas agree, within ``tolerance`` relative.
-
-    ``history`` lists each round's ``(P,)`` best energies (as for
-    :func:`stalled`); ``replica_best[(P, R)]`` is each replica's best now.
-    Stalled means no gain above ``tolerance`` over the last ``patience``
-    rounds; nothing converges before ``min_rounds`` rounds, without patience,
-    or without a finite best. Returns a ``(P,)`` bool array.
-    """
-    replica_best = np.asarray(replica_best)
-    P = replica_best.shape[0]
-    if patience <= 0 or len(history) <= max(patience, min_rounds):
-        return np.zeros(P, bool)
-    then, now = np.asarray(history[-1 - patience]), np.asarray(history[-1])
-    size = np.maximum(np.abs(now), 1e-12)
-    with np.errstate(invalid="ignore"):  # inf - inf: no finite best yet, judged by isfinite(now)
-        gain = np.where(np.isfinite(then), then - now, np.inf)
-        spread = replica_best.max(-1) - replica_best.min(-1)
-    return np.isfinite(now) & (gain <= tolerance * size) & (spread <= tolerance * size)
-
-
-def freeze_ladder(adapted: Ladder, previous: Ladder, active_groups) -> Ladder:
-    """``adapted`` in the groups that are active, ``previous`` in frozen ones (they stand still)."""
-    keep = np.asarray(active_groups, bool)[:, None]
-    return Ladder(
-        np.where(keep, adapted.relative, previous.relative),
-        adapted.scale,
-        np.where(keep, adapted.step_nm, previous.step_nm),
-        np.where(keep, adapted.bump_nm, previous.bump_nm),
-    )
