@@ -18,7 +18,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 CHILD = r"""
 import sys, time, numpy as np
 from shiproute_jax import create_problem, OptimiserConfig
-from shiproute_jax.solver import run_batch
+from shiproute_jax.annealing import run_batch
 from shiproute_jax.kernel.route import densify
 n = int(sys.argv[1])
 p = create_problem([0, 0], [100, 0], wave=[0, 1.2], speed=10, alpha=0.9, comfort_model="beam", spacing=5,

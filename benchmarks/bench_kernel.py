@@ -5,7 +5,7 @@ Usage:
   python benchmarks/bench_kernel.py --aegean [--chains 64,256]
 
 Each row times compiled tempering rounds (``kernel.tempering.tempering_round``)
-on a batch laid out exactly as ``solve`` lays it out (``solver.build_batch``,
+on a batch laid out exactly as ``solve`` lays it out (``batch.build_batch``,
 ``runtime_for``, ``start_state``), after a compile round: the median of three
 timed rounds, the compile time and the resident memory.
 
@@ -32,8 +32,10 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 import shiproute_jax as sr  # noqa: E402
-from shiproute_jax import solver  # noqa: E402
-from shiproute_jax.kernel.tempering import init_ladder, tempering_round  # noqa: E402
+from shiproute_jax.annealing import round_schedule, tempering_config  # noqa: E402
+from shiproute_jax.batch import build_batch, runtime_for, start_state, stream_keys  # noqa: E402
+from shiproute_jax.kernel.ladder import init_ladder  # noqa: E402
+from shiproute_jax.kernel.tempering import tempering_round  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 TEMPERATURES = 8
@@ -67,14 +69,12 @@ def measure(problem, route, chains: int, steps: int = 40, repeats: int = 3) -> d
     replicas = min(groups, MAX_REPLICAS)
     opt = problem.optimiser.replace(replicas=replicas, temperatures=TEMPERATURES, steps_per_round=steps)
     problem = problem.replace(optimiser=opt)
-    batch = solver.build_batch(problem, [route], [problem.alpha] * (groups // replicas))
-    runtime = solver.runtime_for(problem, batch)
-    state, context, scale = solver.start_state(
-        problem, batch, runtime, solver.stream_keys(0, batch.ids, runtime.replicas, 0)
-    )
+    batch = build_batch(problem, [route], [problem.alpha] * (groups // replicas))
+    runtime = runtime_for(problem, batch)
+    state, context, scale, _ = start_state(problem, batch, runtime, stream_keys(0, batch.ids, runtime.replicas, 0))
     ladder = init_ladder(scale, runtime.levels, opt.t_cold, opt.t_hot, runtime.spacing)
-    schedule = solver._schedule(runtime, ladder, opt, 2.0 * runtime.spacing)
-    kernel = opt.kernel()
+    schedule = round_schedule(runtime, ladder, opt, 2.0 * runtime.spacing)
+    kernel = tempering_config(opt)
 
     def one_round(state):
         started = time.perf_counter()

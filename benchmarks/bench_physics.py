@@ -1,4 +1,4 @@
-"""What speed loss and currents cost the kernel: proposals per second against the constant-speed kernel.
+"""What speed loss, currents and the energy voyage cost the kernel: proposals per second against the constant-speed kernel.
 
 Usage: python benchmarks/bench_physics.py [--chains 128] [--capacity 64] [--samples-per-leg 4] [--repeats 3]
 
@@ -8,7 +8,11 @@ and the same time-dependent gridded sea (waves and wind), four ways in one run:
 * ``constant``: the paper's constant speed (the baseline);
 * ``currents``: plus a time-dependent current on its own grid;
 * ``speed loss``: plus Kwon's (2008) speed loss, smoothed sectors;
-* ``both``: currents and speed loss.
+* ``both``: currents and speed loss;
+* ``energy``: the SWOPP3 power priced at every piece (energy in the
+  objective) and each leg's speed free: a speed move per step beside the
+  waypoint moves (its proposals count);
+* ``voyage``: ``energy`` with an arrival time and a wave-height limit.
 
 All four are compiled first, then timed over ``--repeats`` rounds each,
 taken in turn (constant, currents, speed loss, both, constant, ...), so that a
@@ -33,16 +37,18 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from shiproute_jax.kernel.cost import CostModel, CostParams  # noqa: E402
+from shiproute_jax.kernel.cost import CostModel, CostParams, VoyageParams  # noqa: E402
 from shiproute_jax.kernel.field import Field, field_layout  # noqa: E402
 from shiproute_jax.kernel.geometry import Plane  # noqa: E402
 from shiproute_jax.kernel.land import empty_land  # noqa: E402
 from shiproute_jax.kernel.moves import Context  # noqa: E402
+from shiproute_jax.kernel.power import DEFAULT_COEFFICIENTS, PowerCoefficients  # noqa: E402
 from shiproute_jax.kernel.route import pad_route, straight_route  # noqa: E402
 from shiproute_jax.kernel.speed_loss import KwonSpeedLoss, ShipParticulars  # noqa: E402
 from shiproute_jax.kernel.tempering import Schedule, TemperingConfig, build_chains, init_state, tempering_round  # noqa: E402
 
-VARIANTS = ("constant", "currents", "speed loss", "both")
+VARIANTS = ("constant", "currents", "speed loss", "both", "energy", "voyage")
+VOYAGE_VARIANTS = ("energy", "voyage")
 LENGTH_NM = 100.0
 
 
@@ -78,10 +84,36 @@ def variant_model(name: str, samples_per_leg: int):
     sea = sea_field()
     field = sea._replace(current=current_field()) if name in ("currents", "both") else sea
     loss = KwonSpeedLoss(has_wind=True) if name in ("speed loss", "both") else None
+    voyage = name in VOYAGE_VARIANTS
     model = CostModel(
-        geometry=Plane(), comfort="beam", layout=field_layout(field), samples_per_leg=samples_per_leg, speed_loss=loss
+        geometry=Plane(),
+        comfort="beam",
+        layout=field_layout(field),
+        samples_per_leg=samples_per_leg,
+        speed_loss=loss,
+        power=voyage,
+        free_speed=voyage,
+        deadline=name == "voyage",
+        limits=name == "voyage",
     )
     return field, model
+
+
+def voyage_params(G: int) -> VoyageParams:
+    """SWOPP3 power, energy weighed, speeds in [6, 16] kn; an arrival and a wave limit that most routes keep."""
+    full = lambda v: jnp.full((G,), v, jnp.float32)  # noqa: E731
+    coefficients = PowerCoefficients(*(full(DEFAULT_COEFFICIENTS[k]) for k in ("K_h", "K_a", "A_w", "K_w")))
+    return VoyageParams(
+        energy_weight=full(0.5),
+        power=coefficients,
+        arrival_hours=full(11.0),
+        late_weight=full(5.0),
+        max_wave_height=full(2.4),
+        max_wind=full(np.inf),
+        limit_weight=full(5.0),
+        min_speed=full(6.0),
+        max_speed=full(16.0),
+    )
 
 
 def prepare(name: str, chains: int, capacity: int, samples_per_leg: int, steps: int) -> dict:
@@ -96,13 +128,15 @@ def prepare(name: str, chains: int, capacity: int, samples_per_leg: int, steps: 
     if model.speed_loss is not None:
         ship = ShipParticulars(jnp.full((G,), 150.0), jnp.full((G,), 0.7), jnp.full((G,), 20000.0))
     params = CostParams(
-        alpha=jnp.full((G,), 0.5),
+        time_weight=jnp.full((G,), 0.5),
+        comfort_weight=jnp.full((G,), 0.5),
         speed=jnp.full((G,), 10.0),
         Zw=jnp.broadcast_to(jnp.eye(2), (G, 2, 2)),
         Zv=jnp.broadcast_to(0.1 * jnp.eye(2), (G, 2, 2)),
         departure_offset=jnp.zeros((G,)),
         land_weight=jnp.zeros((G,)),
         ship=ship,
+        voyage=voyage_params(G) if name in VOYAGE_VARIANTS else None,
     )
     land = type(empty_land())(*(jnp.asarray(a, jnp.float32) for a in empty_land()))
     context = Context(params=params, field=field.astype(jnp.float32), land=land)
@@ -119,8 +153,9 @@ def prepare(name: str, chains: int, capacity: int, samples_per_leg: int, steps: 
         guided_fraction=jnp.float32(0.3),
         bump_fraction=jnp.float32(1.0),
         max_leg_nm=jnp.float32(4 * spacing),
+        speed_step=jnp.full((G, K), 0.05) if name in VOYAGE_VARIANTS else None,
     )
-    config = TemperingConfig(steps_per_round=steps, move="sweep")
+    config = TemperingConfig(steps_per_round=steps, move="sweep", speed_moves_per_step=int(name in VOYAGE_VARIANTS))
     t0 = time.perf_counter()
     state, stats = tempering_round(state, schedule, context, config, model, False)
     jax.block_until_ready(state)
@@ -135,9 +170,9 @@ def timed_round(record: dict, schedule, context, config, model) -> None:
     state, stats = tempering_round(record["state"], schedule, context, config, model, False)
     jax.block_until_ready(state)
     record["times"].append(time.perf_counter() - t0)
-    record.update(
-        state=state, proposals=float(stats.proposals), feasible=float(np.mean(np.asarray(state.chains.feasible)))
-    )
+    # A speed move is a proposal too: it prices a whole route, as a bump does.
+    proposals = float(stats.proposals) + float(np.sum(np.asarray(stats.speed_proposed)))
+    record.update(state=state, proposals=proposals, feasible=float(np.mean(np.asarray(state.chains.feasible))))
 
 
 def main(argv=None):

@@ -65,7 +65,7 @@ QUALITY = 1e-4
 
 
 def beam_constants():
-    from shiproute_jax.problem import load_problem
+    from shiproute_jax.loading import load_problem
 
     problem = load_problem(SCENARIO)
     z = float(np.hypot(*problem.field.values[0, 0, 0, :2]))
@@ -169,8 +169,8 @@ def aegean_axes(args):
 
 def aegean_study(args) -> dict:
     """The 128-problem study in this process: its wall, peak RSS and each problem's S."""
-    from shiproute_jax.demo import demo_scenario_path
-    from shiproute_jax.problem import load_problem
+    from shiproute_jax.io.shipped import demo_scenario_path
+    from shiproute_jax.loading import load_problem
     from shiproute_jax.studies import run_study
 
     problem = load_problem(demo_scenario_path())
@@ -194,8 +194,8 @@ def aegean_study(args) -> dict:
 
 def aegean_solos(args) -> dict:
     """The sample problems solved alone with 4x the rounds: each one's S."""
-    from shiproute_jax.demo import demo_scenario_path
-    from shiproute_jax.problem import load_problem
+    from shiproute_jax.io.shipped import demo_scenario_path
+    from shiproute_jax.loading import load_problem
     from shiproute_jax.solver import solve
 
     problem = load_problem(demo_scenario_path())
@@ -292,8 +292,8 @@ def aegean_table(args, study: dict, solos: dict) -> str:
 
 
 def budgets_case(args):
-    from shiproute_jax.demo import demo_scenario_path
-    from shiproute_jax.problem import load_problem
+    from shiproute_jax.io.shipped import demo_scenario_path
+    from shiproute_jax.loading import load_problem
     from shiproute_jax.studies import run_study
 
     beam, L, speed, z = beam_constants()

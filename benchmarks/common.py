@@ -8,7 +8,7 @@
 * :func:`timed_solve`: ``solve`` with the wall time from the call (compile
   included) and the time at which the best kernel energy of a round first
   reached a target (a timestamp is taken after every compiled round by
-  wrapping ``shiproute_jax.solver.tempering_round``; nothing in the library is
+  wrapping ``shiproute_jax.annealing.tempering_round``; nothing in the library is
   changed).
 * :func:`cold_project_runs`: the same in a *fresh* Python process per seed, so
   that the reported wall includes JAX's compilation (and a warm repeat in that
@@ -198,7 +198,7 @@ def _hexagon(cx, cy, radius, angle_deg=0.0):
 
 def make_case(name: str, **overrides) -> Case:
     """Build a named case; keyword overrides: alpha, length (beam), islands (count)."""
-    from shiproute_jax.problem import create_problem
+    from shiproute_jax.loading import create_problem
 
     if name == "beam":
         # SPEC 4 closed form: plane, L = 100 nm, u = 10 kn, |z| = 1.2 on the beam.
@@ -278,7 +278,7 @@ def island_row(count: int) -> list:
 
 def exact_shortest_S(case: Case) -> float:
     """alpha = 1: S* = (exact shortest path length) / u."""
-    from shiproute_jax.geography.families import visibility_shortest_path
+    from shiproute_jax.geography.visibility import visibility_shortest_path
 
     _, length = visibility_shortest_path(case.problem.start, case.problem.end, list(case.problem.obstacles))
     return float(length) / case.problem.speed
@@ -345,7 +345,7 @@ def powell_reference(case: Case, n_interior=(19, 39), starts=4, seed=0, maxfev=6
 def round_clock():
     """Timestamps after every compiled tempering round of ``solve``/``run_batch``."""
     import jax
-    import shiproute_jax.solver as solver_module
+    import shiproute_jax.annealing as solver_module
 
     original = solver_module.tempering_round
     stamps = {"first_start": None, "starts": [], "ends": []}
