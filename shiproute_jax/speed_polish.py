@@ -4,9 +4,11 @@ With ``ship.speed_range`` each leg's speed through the water is a choice.
 The annealing moves speeds with the waypoints; the finish then settles them
 exactly for a route whose waypoints are fixed: sequential least squares
 (scipy's SLSQP) on the exact cost ``S`` over the ``n - 1`` speeds, within the
-speed range, under the arrival time (``T <= arrival``) and with a charge on
-sailing above a weather limit, from the exact float64 cost and its
-derivatives (``jax``). The arrival's multiplier, the price of an hour, comes
+speed range, under the arrival time (``T <= arrival``) and under the weather
+limits, one constraint per piece (its sampled sea and wind at most the
+limits), from the exact float64 cost and its derivatives (``jax``). Where the
+result still grazes a limit the start kept, the best point on the way from
+the start that keeps it is taken instead. The arrival's multiplier, the price of an hour, comes
 back with the speeds: moving the waypoints is then judged on ``S`` plus
 that price times ``T`` (``exact_polish``), and the two alternate.
 
@@ -24,24 +26,37 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .kernel.acceptance import LIMIT_WEIGHT
 from .kernel.cost import evaluate_route
 from .kernel.route import pad_route, padded_size
 from .problem import Problem
 
 ARRIVAL_SLACK_HOURS = 1e-6  # the speeds aim this far inside the arrival time, so rounding never makes them late
+LIMIT_SLACK = 1e-6  # ... and each piece's sea and wind this far (relative) inside the limits
 MAX_ITERATIONS = 200
+MAX_EVALUATIONS = 400  # of the cost and its derivatives, per polish (each a few tens of ms)
+RETREAT_STEPS = 20  # points tried on the way back from a result that grazes a limit to the start
 
 
 @functools.partial(jax.jit, static_argnames=("model",))
 def _parts(points, count, slots, params, field, model):
-    """``(S, T, limit excess)`` of a padded route at the legs' ``slots`` speeds, and their derivatives in the speeds."""
+    """``(S, T, limit excess)`` and the pieces' relative margins to the limits of a padded route at the legs'
+    ``slots`` speeds, and their derivatives in the speeds.
+
+    A margin is ``1 - value / limit`` for each piece's wave height and wind
+    (``(2, n_padded - 1, Q)``; 1 where there is no limit or no limits at all).
+    """
 
     def parts(slots):
         ev = evaluate_route(points, count, params, field, model, speeds=slots)
-        return jnp.stack([ev.S, ev.T, ev.limit_excess])
+        margins = jnp.ones((2,) + ev.piece_start_hours.shape, slots.dtype)
+        if model.limits:
+            wind = ev.piece_wind if ev.piece_wind is not None else jnp.zeros_like(ev.piece_wave_height)
+            margins = jnp.stack(
+                [1.0 - ev.piece_wave_height / params.voyage.max_wave_height, 1.0 - wind / params.voyage.max_wind]
+            )
+        return jnp.stack([ev.S, ev.T, ev.limit_excess]), margins
 
-    return parts(slots), jax.jacrev(parts)(slots)
+    return parts(slots), jax.jacfwd(parts)(slots)
 
 
 class _Voyage:
@@ -64,16 +79,23 @@ class _Voyage:
 
     def parts(self, speeds):
         """``(S, T, excess)`` and their ``(3, n - 1)`` derivatives at ``speeds``."""
+        return self.parts_and_margins(speeds)[:2]
+
+    def parts_and_margins(self, speeds):
+        """:meth:`parts`, then the real pieces' margins to the limits ``(2 (n - 1) Q,)`` and their derivatives."""
         with jax.enable_x64(True):
-            values, jacobian = _parts(
+            (values, margins), (jacobian, margin_jacobian) = _parts(
                 self.points, self.count, jnp.asarray(self.slots(speeds)), self.params, self.field, self.model
             )
         self.calls += 1
-        return np.asarray(values), np.asarray(jacobian)[:, : self.n - 1]
+        legs = self.n - 1
+        margins = np.asarray(margins)[:, :legs].reshape(-1)
+        margin_jacobian = np.asarray(margin_jacobian)[:, :legs, :, :legs].reshape(-1, legs)
+        return np.asarray(values), np.asarray(jacobian)[:, :legs], margins, margin_jacobian
 
 
 def polish_speeds(problem: Problem, route, speeds, **options) -> tuple[np.ndarray, float]:
-    """The legs' speeds of ``route`` that minimise ``S`` within the speed range and the arrival time.
+    """The legs' speeds of ``route`` that minimise ``S`` within the speed range, the arrival time and the limits.
 
     Returns ``(speeds, time_price)``: ``time_price`` is ``-dS/dT`` at the
     result when the arrival time binds (0 otherwise). Where the result would
@@ -86,31 +108,71 @@ def polish_speeds(problem: Problem, route, speeds, **options) -> tuple[np.ndarra
     start = np.clip(np.asarray(speeds, np.float64), *problem.speed_range)
     voyage = _Voyage(problem, route, options)
     values, _ = voyage.parts(start)
-    scale = max(abs(values[0]), 1e-9)
-    limit_weight = LIMIT_WEIGHT * scale / max(float(problem.straight_length_nm), 1e-6)
-    cache = {}
+    search = _Search(voyage, scale=max(abs(values[0]), 1e-9))
+    try:
+        found = minimize(
+            search.objective, start, jac=True, method="SLSQP", bounds=[problem.speed_range] * start.size,
+            constraints=search.constraints(), options={"maxiter": MAX_ITERATIONS, "ftol": 1e-12},
+        ).x  # fmt: skip
+    except _OutOfEvaluations:
+        found = start if search.best is None else search.best
+    found = meet_arrival(voyage, np.clip(found, *problem.speed_range))
+    return _kept(voyage, start, _within_limits(voyage, start, found, values), values)
 
-    def at(x):
+
+class _OutOfEvaluations(Exception):
+    """SLSQP used its budget of evaluations (a start it cannot bring within the limits, typically)."""
+
+
+class _Search:
+    """SLSQP's view of a voyage: the cost, the arrival and limit constraints, one evaluation per point
+    (cached), a budget of evaluations, and the cheapest feasible point met on the way."""
+
+    def __init__(self, voyage: _Voyage, scale: float):
+        self.voyage, self.scale, self.cache = voyage, scale, {}
+        self.best, self.best_S = None, np.inf
+
+    def at(self, x):
         key = x.tobytes()
-        if key not in cache:
-            cache.clear()
-            cache[key] = voyage.parts(x)
-        return cache[key]
+        if key not in self.cache:
+            if self.voyage.calls >= MAX_EVALUATIONS:
+                raise _OutOfEvaluations
+            self.cache.clear()
+            self.cache[key] = self.voyage.parts_and_margins(x)
+            (S, T, excess) = self.cache[key][0]
+            if excess <= 0 and T <= self.voyage.arrival and S < self.best_S:
+                self.best, self.best_S = x.copy(), S
+        return self.cache[key]
 
-    def objective(x):
-        (S, _, excess), jacobian = at(x)
-        return (S + limit_weight * excess) / scale, (jacobian[0] + limit_weight * jacobian[2]) / scale
+    def objective(self, x):
+        values, jacobian, _, _ = self.at(x)
+        return values[0] / self.scale, jacobian[0] / self.scale
 
-    constraints = []
-    if np.isfinite(voyage.arrival):
-        target = voyage.arrival - ARRIVAL_SLACK_HOURS
-        constraints.append({"type": "ineq", "fun": lambda x: target - at(x)[0][1], "jac": lambda x: -at(x)[1][1]})
-    result = minimize(
-        objective, start, jac=True, method="SLSQP", bounds=[problem.speed_range] * start.size,
-        constraints=constraints, options={"maxiter": MAX_ITERATIONS, "ftol": 1e-12},
-    )  # fmt: skip
-    found = meet_arrival(voyage, np.clip(result.x, *problem.speed_range))
-    return _kept(voyage, start, found, values)
+    def constraints(self) -> list:
+        constraints = []
+        if np.isfinite(self.voyage.arrival):
+            target = self.voyage.arrival - ARRIVAL_SLACK_HOURS
+            constraints.append(
+                {"type": "ineq", "fun": lambda x: target - self.at(x)[0][1], "jac": lambda x: -self.at(x)[1][1]}
+            )
+        if self.voyage.model.limits:
+            constraints.append(
+                {"type": "ineq", "fun": lambda x: self.at(x)[2] - LIMIT_SLACK, "jac": lambda x: self.at(x)[3]}
+            )
+        return constraints
+
+
+def _within_limits(voyage: _Voyage, start, found, start_values) -> np.ndarray:
+    """``found``; or, where it breaks a limit that ``start`` keeps, the cheapest point between the two
+    that keeps the limits and arrives in time (``start`` itself if none is cheaper)."""
+    if start_values[2] > 0 or voyage.parts(found)[0][2] <= 0:
+        return found
+    best, best_S = start, start_values[0]
+    for fraction in np.linspace(1.0, 0.0, RETREAT_STEPS, endpoint=False)[1:]:
+        values, _ = voyage.parts(start + fraction * (found - start))
+        if values[2] <= 0 and values[1] <= voyage.arrival and values[0] < best_S:
+            best, best_S = start + fraction * (found - start), values[0]
+    return best
 
 
 def _kept(voyage: _Voyage, start, found, start_values) -> tuple[np.ndarray, float]:
