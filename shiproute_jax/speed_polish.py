@@ -21,6 +21,7 @@ first-order loop.
 from __future__ import annotations
 
 import functools
+import math
 
 import jax
 import jax.numpy as jnp
@@ -37,26 +38,40 @@ MAX_EVALUATIONS = 400  # of the cost and its derivatives, per polish (each a few
 RETREAT_STEPS = 20  # points tried on the way back from a result that grazes a limit to the start
 
 
-@functools.partial(jax.jit, static_argnames=("model",))
-def _parts(points, count, slots, params, field, model):
+def _route_parts(points, count, slots, params, field, model):
     """``(S, T, limit excess)`` and the pieces' relative margins to the limits of a padded route at the legs'
-    ``slots`` speeds, and their derivatives in the speeds.
+    ``slots`` speeds.
 
     A margin is ``1 - value / limit`` for each piece's wave height and wind
     (``(2, n_padded - 1, Q)``; 1 where there is no limit or no limits at all).
     """
+    ev = evaluate_route(points, count, params, field, model, speeds=slots)
+    margins = jnp.ones((2,) + ev.piece_start_hours.shape, slots.dtype)
+    if model.limits:
+        wind = ev.piece_wind if ev.piece_wind is not None else jnp.zeros_like(ev.piece_wave_height)
+        margins = jnp.stack(
+            [1.0 - ev.piece_wave_height / params.voyage.max_wave_height, 1.0 - wind / params.voyage.max_wind]
+        )
+    return jnp.stack([ev.S, ev.T, ev.limit_excess]), margins
 
-    def parts(slots):
-        ev = evaluate_route(points, count, params, field, model, speeds=slots)
-        margins = jnp.ones((2,) + ev.piece_start_hours.shape, slots.dtype)
-        if model.limits:
-            wind = ev.piece_wind if ev.piece_wind is not None else jnp.zeros_like(ev.piece_wave_height)
-            margins = jnp.stack(
-                [1.0 - ev.piece_wave_height / params.voyage.max_wave_height, 1.0 - wind / params.voyage.max_wind]
-            )
-        return jnp.stack([ev.S, ev.T, ev.limit_excess]), margins
 
-    return parts(slots), jax.jacfwd(parts)(slots)
+@functools.partial(jax.jit, static_argnames=("model",))
+def _values(points, count, slots, params, field, model):
+    """``(S, T, limit excess)`` of a padded route at the legs' ``slots`` speeds."""
+    return _route_parts(points, count, slots, params, field, model)[0]
+
+
+@functools.partial(jax.jit, static_argnames=("model",))
+def _parts(points, count, slots, directions, params, field, model):
+    """:func:`_route_parts` and their derivatives along ``directions`` ``(B, n_padded)`` (forward mode).
+
+    The directions are the first ``B`` unit vectors, ``B`` the real legs'
+    count rounded up to a power of two: the padding's slots are not
+    differentiated, and few shapes compile.
+    """
+    primal, along = jax.linearize(lambda s: _route_parts(points, count, s, params, field, model), slots)
+    jacobian, margin_jacobian = jax.vmap(along)(directions)
+    return primal, (jnp.moveaxis(jacobian, 0, -1), jnp.moveaxis(margin_jacobian, 0, -1))
 
 
 class _Voyage:
@@ -72,10 +87,19 @@ class _Voyage:
             self.params = jax.tree_util.tree_map(jnp.asarray, problem.cost_params(dtype=np.float64, **options))
             self.field = problem.kernel_arrays(jnp.float64)
         self.arrival = float(self.params.voyage.arrival_hours) if self.model.deadline else np.inf
+        self.directions = np.eye(min(1 << int(math.ceil(math.log2(max(self.n - 1, 1)))), self.size), self.size)
         self.calls = 0
 
     def slots(self, speeds):
         return np.concatenate([speeds, np.full(self.size - self.n + 1, speeds[-1])])
+
+    def values(self, speeds) -> np.ndarray:
+        """``(S, T, excess)`` at ``speeds``."""
+        with jax.enable_x64(True):
+            values = _values(
+                self.points, self.count, jnp.asarray(self.slots(speeds)), self.params, self.field, self.model
+            )
+        return np.asarray(values)
 
     def parts(self, speeds):
         """``(S, T, excess)`` and their ``(3, n - 1)`` derivatives at ``speeds``."""
@@ -85,8 +109,9 @@ class _Voyage:
         """:meth:`parts`, then the real pieces' margins to the limits ``(2 (n - 1) Q,)`` and their derivatives."""
         with jax.enable_x64(True):
             (values, margins), (jacobian, margin_jacobian) = _parts(
-                self.points, self.count, jnp.asarray(self.slots(speeds)), self.params, self.field, self.model
-            )
+                self.points, self.count, jnp.asarray(self.slots(speeds)), jnp.asarray(self.directions),
+                self.params, self.field, self.model,
+            )  # fmt: skip
         self.calls += 1
         legs = self.n - 1
         margins = np.asarray(margins)[:, :legs].reshape(-1)
@@ -107,7 +132,7 @@ def polish_speeds(problem: Problem, route, speeds, **options) -> tuple[np.ndarra
     route = np.asarray(route, np.float64)
     start = np.clip(np.asarray(speeds, np.float64), *problem.speed_range)
     voyage = _Voyage(problem, route, options)
-    values, _ = voyage.parts(start)
+    values = voyage.values(start)
     search = _Search(voyage, scale=max(abs(values[0]), 1e-9))
     try:
         found = minimize(
@@ -165,11 +190,11 @@ class _Search:
 def _within_limits(voyage: _Voyage, start, found, start_values) -> np.ndarray:
     """``found``; or, where it breaks a limit that ``start`` keeps, the cheapest point between the two
     that keeps the limits and arrives in time (``start`` itself if none is cheaper)."""
-    if start_values[2] > 0 or voyage.parts(found)[0][2] <= 0:
+    if start_values[2] > 0 or voyage.values(found)[2] <= 0:
         return found
     best, best_S = start, start_values[0]
     for fraction in np.linspace(1.0, 0.0, RETREAT_STEPS, endpoint=False)[1:]:
-        values, _ = voyage.parts(start + fraction * (found - start))
+        values = voyage.values(start + fraction * (found - start))
         if values[2] <= 0 and values[1] <= voyage.arrival and values[0] < best_S:
             best, best_S = start + fraction * (found - start), values[0]
     return best
@@ -198,13 +223,13 @@ def time_price(voyage: _Voyage, speeds, values, jacobian) -> float:
 
 def meet_arrival(voyage: _Voyage, speeds) -> np.ndarray:
     """``speeds`` raised by one common factor (within the range) until the route arrives in time, if it must."""
-    if voyage.parts(speeds)[0][1] <= voyage.arrival - ARRIVAL_SLACK_HOURS / 2:
+    if voyage.values(speeds)[1] <= voyage.arrival - ARRIVAL_SLACK_HOURS / 2:
         return speeds
     low, high = voyage.problem.speed_range
     lo, hi = 1.0, max(high / max(float(np.min(speeds)), 1e-9), 1.0)
     for _ in range(60):
         middle = 0.5 * (lo + hi)
-        if voyage.parts(np.clip(speeds * middle, low, high))[0][1] <= voyage.arrival - ARRIVAL_SLACK_HOURS / 2:
+        if voyage.values(np.clip(speeds * middle, low, high))[1] <= voyage.arrival - ARRIVAL_SLACK_HOURS / 2:
             hi = middle
         else:
             lo = middle

@@ -51,6 +51,7 @@ GUARDED = {
     "shiproute_jax.annealing._split_routes": annealing._split_routes,
     "shiproute_jax.batch._group_keys": batch._group_keys,
     "shiproute_jax.speed_polish._parts": speed_polish._parts,
+    "shiproute_jax.speed_polish._values": speed_polish._values,
 }
 
 # Two settings of every dynamic number; shapes (waypoints, levels, grid) are the same.
