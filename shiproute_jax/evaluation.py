@@ -15,6 +15,7 @@ import numpy as np
 
 from .geography.exact import obstacle_index
 from .geography.obstacles import land_raster
+from .io.validate import moment_after
 from .kernel.cost import evaluate_route
 from .kernel.land import empty_land
 from .kernel.route import pad_route, padded_size
@@ -125,9 +126,9 @@ def _voyage_facts(problem: Problem, ev, n: int, speeds, params, model) -> dict:
 
 def _moment(problem: Problem, hours: float) -> str:
     """``hours`` after departure, with the date-time when the problem has a departure date."""
-    if problem.departure is None:
+    moment = moment_after(problem.departure, hours)
+    if moment is None:
         return f"at {hours:.2f} h after departure"
-    moment = problem.departure + np.timedelta64(int(round(hours * 3600.0)), "s")
     return f"at {hours:.2f} h after departure ({str(moment.astype('datetime64[m]'))})"
 
 

@@ -295,7 +295,11 @@ def problem_from_scenario(scenario) -> Problem:
         ),
     )
     problem = chosen_ensemble(
-        on_one_turn(problem), scenario.field.ensemble, scenario.field.member_weights, origin=scenario.source
+        on_one_turn(problem),
+        scenario.field.ensemble,
+        scenario.field.member_weights,
+        origin=scenario.source,
+        key="field.member_weights",
     )
     if scenario.obstacles is not None:
         spec = scenario.obstacles

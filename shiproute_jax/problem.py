@@ -17,6 +17,7 @@ from .config import OptimiserConfig
 from .errors import ShiprouteError
 from .io.longitudes import continuous, convention_low, is_periodic, nearest_turn, reported_longitudes, widen_periodic
 from .io.scenario_types import LimitsSpec, PowerSpec
+from .io.validate import show
 from .kernel.cost import ENSEMBLE_MODES, CostModel, CostParams, VoyageParams
 from .kernel.field import Field, field_layout
 from .kernel.geometry import make_geometry
@@ -310,8 +311,8 @@ def _widened(field: Field, member_values, low: float, high: float):
     return field._replace(x=axis, values=values), members
 
 
-def with_ensemble(problem: Problem, mode, weights=None, origin: str | None = None) -> Problem:
-    """See :meth:`Problem.with_ensemble`; errors name ``origin`` (the scenario) when given."""
+def with_ensemble(problem: Problem, mode, weights=None, origin: str | None = None, key="member_weights") -> Problem:
+    """See :meth:`Problem.with_ensemble`; errors name ``origin`` (the scenario) when given, and the weights' ``key``."""
     where = f"{origin}: " if origin else ""
     members = None if problem.member_values is None else int(problem.member_values.shape[0])
     if mode is None:
@@ -333,16 +334,33 @@ def with_ensemble(problem: Problem, mode, weights=None, origin: str | None = Non
     if members is None:
         raise ShiprouteError(f"{where}ensemble = {mode!r} needs a field with a member (or number) dimension")
     if weights is not None:
+        shown = _shown(weights)
         weights = np.asarray(weights, dtype=np.float64).reshape(-1)
         if weights.shape != (members,) or not np.all(np.isfinite(weights)) or np.any(weights < 0) or weights.max() <= 0:
-            raise ShiprouteError(f"{where}member weights must be {members} non-negative numbers, not all zero")
+            raise ShiprouteError(
+                f"{where}{key} = {shown} must be {members} non-negative numbers (one per member), not all zero"
+            )
         weights = weights / weights.max()  # first: a sum of weights near the float maximum would overflow
         weights = weights / weights.sum()
     return problem.replace(ensemble=mode, member_weights=weights)
 
 
-def chosen_ensemble(problem: Problem, mode, weights, origin: str | None = None) -> Problem:
-    """The ensemble objective a user asked for; none asked for means the expected cost when the field has members."""
+def _shown(weights) -> str:
+    """Member weights as the user gave them (a tuple, as the scenario holds them, is shown as its list)."""
+    return show(list(weights) if isinstance(weights, (list, tuple)) else weights)
+
+
+def chosen_ensemble(problem: Problem, mode, weights, origin: str | None = None, key="member_weights") -> Problem:
+    """The ensemble objective a user asked for; none asked for means the expected cost when the field has members.
+
+    Weights for a field without members are refused (``key`` names them), not ignored.
+    """
     if problem.member_values is None and mode is None:
+        if weights is not None:
+            where = f"{origin}: " if origin else ""
+            field = f" ({problem.field_origin} has none)" if problem.field_origin else ""
+            raise ShiprouteError(
+                f"{where}{key} = {_shown(weights)} needs a field with a member (or number) dimension{field}"
+            )
         return problem
-    return with_ensemble(problem, "mean" if mode is None else mode, weights, origin=origin)
+    return with_ensemble(problem, "mean" if mode is None else mode, weights, origin=origin, key=key)

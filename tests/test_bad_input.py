@@ -152,6 +152,7 @@ def folder(tmp_path_factory) -> pathlib.Path:
     ).to_netcdf(root / "vo_only.nc")
     timed = _wave_dataset().expand_dims(time=np.array(["2026-01-01T00", "2026-01-01T06"], dtype="datetime64[ns]"))
     timed.to_netcdf(root / "timed.nc")
+    _wave_dataset().expand_dims(member=np.arange(3)).to_netcdf(root / "members.nc")
     island = {"type": "Polygon", "coordinates": [[[40, -5], [60, -5], [60, 5], [40, 5], [40, -5]]]}
     write_json(
         root / "nan.geojson",
@@ -193,6 +194,9 @@ def folder(tmp_path_factory) -> pathlib.Path:
         "null_geometry.json": {"type": "Feature", "geometry": None, "properties": {}},
         "no_route.json": {"path": [[0, 0], [100, 0]]},
         "nested_junk.json": {"route": [{"x": 0, "y": 0}, {"x": 100, "y": 0}]},
+        "straight.json": {"route": [[0, 0], [100, 0]]},
+        "slow_legs.json": {"route": [[0, 0], [50, 0], [100, 0]], "speeds_kn": [1e-300, 10.0]},
+        "fast_legs.json": {"route": [[0, 0], [50, 0], [100, 0]], "speeds_kn": [1e300, 10.0]},
     }
     for name, payload in routes.items():
         write_json(root / name, payload)
@@ -242,7 +246,7 @@ SCENARIO_CASES = [
         "waypoints.spacing",
     ),
     solve_case("capacity-spacing-1e-6", plane(**{"waypoints.spacing": 1e-6}), "100,000,001", "waypoints.capacity"),
-    solve_case("capacity-spacing-1e-300", plane(**{"waypoints.spacing": 1e-300}), "more than", "waypoints.capacity"),
+    solve_case("spacing-1e-300", plane(**{"waypoints.spacing": 1e-300}), "waypoints.spacing = 1e-300", "32-bit"),
     solve_case(
         "capacity-default-spacing",
         plane(**{"waypoints.spacing": DROP, "waypoints.capacity": 8}),
@@ -344,6 +348,18 @@ FIELD_CASES = [
         "spans x in [0, 100]",
     ),
     solve_case("currents-not-netcdf", plane(currents={"file": "text.nc"}), "text.nc", "not a NetCDF file"),
+    Case(
+        "member-weights-without-members",
+        plane(field={"file": "good.nc", "member_weights": [1.0, 2.0]}),
+        EVALUATE + ("{folder}/straight.json",),
+        ("field.member_weights = [1.0, 2.0]", "member (or number) dimension", "good.nc"),
+    ),
+    Case(
+        "member-weights-one-per-member",
+        plane(field={"file": "members.nc", "member_weights": [1.0]}),
+        EVALUATE + ("{folder}/straight.json",),
+        ("field.member_weights = [1.0]", "3 non-negative numbers"),
+    ),
     solve_case(
         "currents-given-twice",
         plane(field={"file": "with_currents.nc"}, currents={"file": "small_currents.nc"}),
@@ -393,7 +409,30 @@ ROUTE_CASES = [
     evaluate_case("route-latin-1", "latin1.json", "latin1.json", "not UTF-8"),
     evaluate_case("route-missing", "missing.json", "missing.json", "no such route file"),
     evaluate_case("route-folder", "a_folder", "a_folder", "folder"),
+    evaluate_case(
+        "route-speed-1e-300",
+        "slow_legs.json",
+        "slow_legs.json",
+        "speeds_kn[0] = 1e-300 kn",
+        "[0.1, 100]",
+        scenario=plane(departure="2026-01-01T00:00:00", arrival=20.0),
+    ),
+    evaluate_case(
+        "route-speed-1e300",
+        "fast_legs.json",
+        "fast_legs.json",
+        "speeds_kn[0] = 1e+300 kn",
+        "[0.1, 100]",
+        scenario=plane(alpha=DROP, **{"ship.power": "swopp3", "ship.speed_range": [8.0, 12.0]}),
+    ),
 ]
+
+TIMED_PLANE = plane(field={"file": "timed.nc"}, departure="2026-01-01T00:00:00")
+
+
+def sweep_case(name, flags, *named, scenario=None):
+    return Case(name, scenario, ("sweep", "{scenario}", *flags, "--out", "{out}", "-q"), named)
+
 
 FLAG_CASES = [
     Case("seed-flag-negative", None, SOLVE + ("--seed", "-1"), ("--seed", "'-1'", "[0, 4294967295]")),
@@ -449,6 +488,29 @@ FLAG_CASES = [
     Case("unknown-flag", None, SOLVE + ("--outt", "x.json"), ("--outt",)),
     Case("unknown-command", None, ("sovle", "{scenario}"), ("sovle",)),
     Case("ensemble-bogus", None, SOLVE + ("--ensemble", "bogus"), ("bogus",)),
+    # "³" is a digit to str.isdigit, but not to int().
+    Case("ensemble-superscript-digit", None, SOLVE + ("--ensemble", "\u00b3"), ("--ensemble \u00b3", "'\u00b3'")),
+    sweep_case(
+        "sweep-count-superscript-digit", ("--departure-every", "1h", "--count", "\u00b3"), "--count", "'\u00b3'"
+    ),
+    sweep_case("sweep-members-superscript-digit", ("--members", "\u00b3"), "--members", "'\u00b3'"),
+    sweep_case(
+        "sweep-departures-nan", ("--departures", "nan"), "--departures", "'nan'", "finite", scenario=TIMED_PLANE
+    ),
+    sweep_case(
+        "sweep-departures-past-any-date",
+        ("--departure-every", "25620734088h", "--count", "100000"),
+        "departure +2.56205e+15 h",
+        "outside the forecast's time range",
+        scenario=TIMED_PLANE,
+    ),
+    sweep_case(
+        "sweep-arrival-inf-with-departures",
+        ("--departures", "0", "--arrival", "inf"),
+        "--arrival",
+        "'inf' is neither a finite duration",
+        scenario=TIMED_PLANE,
+    ),
 ]
 
 CORPUS = SCENARIO_CASES + FIELD_CASES + OBSTACLE_CASES + ROUTE_CASES + FLAG_CASES

@@ -16,6 +16,8 @@ import pytest
 import xarray as xr
 from test_bad_input import DROP, assert_refused_in_one_line, plane, run_cli, to_toml
 
+from shiproute_jax.cli import main
+
 KNOWN_FUELS = ["'HFO'", "'LFO'", "'MDO'", "'LNG'", "'methanol'"]
 
 
@@ -145,6 +147,20 @@ def _write(scenario: dict, tmp_path):
     path = tmp_path / "other.toml"
     path.write_text(to_toml(scenario))
     return path
+
+
+def test_a_route_later_than_any_date_is_infeasible_and_says_by_how_many_hours(tmp_path, capsys):
+    """1e30 nm at 10 kn arrives 1e29 h after departure, a moment no date-time holds: the reason gives it in hours."""
+    scenario = plane(departure="2026-01-01T00:00:00", arrival=20.0, end=[1e30, 0.0], **{"waypoints.spacing": 1e29})
+    route = tmp_path / "route.json"
+    route.write_text(json.dumps({"route": [[0.0, 0.0], [1e30, 0.0]]}))
+    assert main(["evaluate", str(_write(scenario, tmp_path)), str(route)]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    late = [reason for reason in printed["reasons"] if "after the arrival time" in reason]
+    assert not printed["feasible"] and len(late) == 1, printed["reasons"]
+    arrives, due = late[0].split(", after the arrival time ")
+    assert arrives.endswith("h after departure") and "(" not in arrives, late
+    assert due.startswith("at 20.00 h after departure (2026-01-01T20:00)"), late
 
 
 @pytest.mark.slow  # a two-problem study: tens of seconds on two cores

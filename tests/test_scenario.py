@@ -680,8 +680,10 @@ def test_capacity_is_checked_against_the_straight_route_quickly():
         "waypoints.spacing = 5",
     )
     started = time.perf_counter()
-    for spacing in (1e-3, 1e-6, 1e-300, 5e-324):
+    for spacing in (1e-3, 1e-6):
         assert_error(scenario_data(**{"waypoints.spacing": spacing}), "waypoints.capacity = 256", "waypoints.spacing")
+    for spacing in (1e-300, 5e-324):  # zero in the optimiser's float32: refused as such, before the capacity
+        assert_error(scenario_data(**{"waypoints.spacing": spacing}), "waypoints.spacing", "32-bit")
     assert time.perf_counter() - started < 1.0
     # On the sphere, the great-circle length counts.
     sphere = scenario_data(geometry="sphere", start=[0.0, 0.0], end=[1.0, 0.0], **{"waypoints.spacing": 1.0})

@@ -213,10 +213,14 @@ def test_a_reason_names_the_grid_that_ran_out_and_its_own_limit(folder, tmp_path
     assert not any("48.00 h" in reason or "the field's extent" in reason for reason in result["reasons"])
 
 
-@pytest.mark.parametrize("value, refused", [(1e308, True), (3.4e38, False)], ids=["1e308", "3.4e38"])
+@pytest.mark.parametrize(
+    "value, refused", [(1e308, True), (3.4e38, False), (1e-300, True), (1.2e-38, False)],
+    ids=["1e308", "3.4e38", "1e-300", "1.2e-38"],
+)  # fmt: skip
 def test_a_number_beyond_float32_is_refused_naming_the_key_and_the_largest_runs(folder, tmp_path, capsys, value,
                                                                                refused):  # fmt: skip
-    """Every number reaches the kernel as float32: 1e308 is refused in one line; 3.4e38 (below its maximum) runs."""
+    """Every number reaches the kernel as float32: 1e308 is refused in one line; 3.4e38 (below its maximum)
+    runs; a nonzero 1e-300 (which float32 makes 0) is refused; 1.2e-38 (above its smallest normal) runs."""
     particulars = {"ship.speed_loss": "kwon", "ship.length_m": 200.0, "ship.block_coefficient": 0.75}
     scenario = _scenario(folder, f"float32-{value:g}", **particulars, **{"ship.displacement_m3": value})
     route = tmp_path / "route.json"

@@ -129,8 +129,14 @@ def _route_coordinates(payload, speeds=None):
 
 
 def _leg_speeds(speeds, points: int, path):
-    """A route file's ``speeds_kn`` checked: one positive finite number per leg (None stays None)."""
+    """A route file's ``speeds_kn`` checked: one speed per leg, each a ship's speed in [0.1, 100] kn (None stays None).
+
+    The bounds are the scenario's ``speed``'s: beyond them a leg's hours or
+    power leave float64 (at 1e300 kn the energy is NaN).
+    """
     import numpy as np
+
+    from ..io.validate import MAX_SPEED_KNOTS, MIN_SPEED_KNOTS
 
     if speeds is None:
         return None
@@ -140,6 +146,11 @@ def _leg_speeds(speeds, points: int, path):
     for index, value in enumerate(speeds):
         if not _is_number(value) or not (math.isfinite(float(value)) and value > 0):
             raise ShiprouteError(f"{path}: speeds_kn[{index}] = {_short(value)} is not a positive number of knots")
+        if not MIN_SPEED_KNOTS <= value <= MAX_SPEED_KNOTS:
+            raise ShiprouteError(
+                f"{path}: speeds_kn[{index}] = {_short(value)} kn is outside [{MIN_SPEED_KNOTS:g}, "
+                f"{MAX_SPEED_KNOTS:g}] kn (a ship's speed through the water)"
+            )
     return np.asarray(speeds, dtype=np.float64)
 
 

@@ -49,7 +49,8 @@ def _parse_members(text: str) -> list[int] | None:
         return None
     members = []
     for item in _axis_items(text, "--members"):
-        if not item.isdigit():
+        # isdecimal, not isdigit: int() refuses digits such as "³" that isdigit accepts.
+        if not item.isdecimal():
             raise ShiprouteError(f"--members: {item!r} is not a member index (or say all)")
         members.append(int(item))
     return _distinct(members, [str(m) for m in members], "--members")
@@ -93,7 +94,7 @@ def _departure_spec(args):
     step = _parse_hours(args.departure_every, "--departure-every")
     if step <= 0:
         raise ShiprouteError(f"--departure-every: {args.departure_every!r} must be a positive duration")
-    if not args.count.strip().isdigit():
+    if not args.count.strip().isdecimal():
         raise ShiprouteError(f"--count: {args.count!r} is not a whole number of departures")
     count = int(args.count)
     if count == 0:
@@ -136,9 +137,12 @@ def _departure_hours(problem, spec, args=None) -> list[float] | None:
             shown.append(f"{item:g} h")
             continue
         try:
-            hours.append(float(item))
+            value = float(item)
         except ValueError:
-            hours.append(_hours_after_departure(problem, item))
+            value = _hours_after_departure(problem, item)
+        if not math.isfinite(value):
+            raise ShiprouteError(f"--departures: {item!r} is not a finite number of hours after departure")
+        hours.append(value)
         shown.append(item)
     return _distinct([round(h, 6) for h in hours], shown, "--departures" if isinstance(spec[0], str) else "--count")
 
@@ -157,6 +161,16 @@ def _hours_after_departure(problem, text: str, option: str = "--departures") -> 
     return float((moment - problem.departure) / np.timedelta64(1, "s")) / 3600.0
 
 
+def _is_date_time(text: str) -> bool:
+    from ..io.validate import to_datetime64
+
+    try:
+        to_datetime64(text, "--arrival")
+    except ShiprouteError:
+        return False
+    return True
+
+
 def _arrival_hours(problem, text, departure_axis: bool) -> list[float] | None:
     """The ``--arrival`` axis as hours after departure: durations (30, 36h, 1.5d) or ISO date-times.
 
@@ -170,6 +184,10 @@ def _arrival_hours(problem, text, departure_axis: bool) -> list[float] | None:
         try:
             value = _parse_hours(item, "--arrival")
         except ShiprouteError:
+            if not _is_date_time(item):
+                raise ShiprouteError(
+                    f"--arrival: {item!r} is neither a finite duration (30, 36h, 1.5d) nor an ISO date-time"
+                ) from None
             if departure_axis:
                 raise ShiprouteError(
                     f"--arrival: {item!r} is a date-time, which with a departure axis would mean a different "

@@ -92,11 +92,16 @@ def interval(low, high, low_open=False, high_open=False) -> str:
 
 
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # every number the scenario gives reaches the kernel as float32
+FLOAT32_TINY = float(np.finfo(np.float32).tiny)  # ... and a nonzero one below this would become 0 or lose its digits
 MAX_CLEARANCE_NM = 1000.0  # a clearance beyond this grows islands over whole seas: a typo, not a margin
 
 
-def number(value, source, key, what, low=None, high=None, low_open=False) -> float:
-    """A finite real in the given range, as float; ``what`` describes it."""
+def number(value, source, key, what, low=None, high=None, low_open=False, own_range=False) -> float:
+    """A finite real in the given range, as float; ``what`` describes it.
+
+    ``own_range``: the caller checks a range of its own that excludes the
+    magnitudes float32 cannot hold, and words the refusal itself.
+    """
     if not is_real(value):
         raise fail(source, f"{key} must be {what}, got {show(value)}")
     number = as_float(value)
@@ -114,6 +119,12 @@ def number(value, source, key, what, low=None, high=None, low_open=False) -> flo
         if low is not None and high is not None:
             raise fail(source, f"{key} = {show(value)} is outside {interval(low, high, low_open)}")
         raise fail(source, f"{key} must be {what}, got {show(value)}")
+    if 0.0 < abs(number) < FLOAT32_TINY and not own_range:
+        raise fail(
+            source,
+            f"{key} = {show(value)} is too small for the 32-bit floats the optimiser computes in "
+            f"(a nonzero magnitude must be at least {FLOAT32_TINY:.7g})",
+        )
     return number
 
 
@@ -180,7 +191,7 @@ def matrix(value, source, key) -> np.ndarray:
 
 
 def speed(value, source, key="speed") -> float:
-    speed = number(value, source, key, "a positive number of knots", low=0.0, low_open=True)
+    speed = number(value, source, key, "a positive number of knots", low=0.0, low_open=True, own_range=True)
     if not MIN_SPEED_KNOTS <= speed <= MAX_SPEED_KNOTS:
         raise fail(
             source,
@@ -357,12 +368,22 @@ def check_seed(value, source: str, key: str = "seed") -> int:
     return int(value)
 
 
+# A moment further from departure than this (ten thousand years), or not finite, is given in hours, not as a
+# date-time: far enough out, its seconds overflow numpy's 64-bit timedelta.
+MAX_DATED_HOURS = 24.0 * 366.0 * 10_000
+
+
+def moment_after(departure: np.datetime64 | None, hours: float) -> np.datetime64 | None:
+    """``departure`` plus ``hours``, to the second; None without a departure or beyond ``MAX_DATED_HOURS``."""
+    if departure is None or not abs(hours) < MAX_DATED_HOURS:
+        return None
+    return departure + np.timedelta64(int(round(hours * 3600.0)), "s")
+
+
 def describe_departure(departure: np.datetime64 | None, hours: float) -> str:
     """A departure ``hours`` after ``departure`` (the scenario's), as a date-time when there is one, else ``+h h``."""
-    if departure is None:
-        return f"{hours:+g} h"
-    moment = departure + np.timedelta64(int(round(hours * 3600.0)), "s")
-    return str(moment.astype("datetime64[m]"))
+    moment = moment_after(departure, hours)
+    return f"{hours:+g} h" if moment is None else str(moment.astype("datetime64[m]"))
 
 
 # --------------------------------------------------------------------------
