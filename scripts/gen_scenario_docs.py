@@ -171,7 +171,7 @@ def _entries() -> list[Entry]:
             "field.member_weights",
             "list of numbers",
             "equal weights",
-            "non-negative, not all zero; only with `field.file`",
+            "one per member, non-negative, not all zero; only with a `field.file` that has members",
             "member probabilities (normalised); for `worst`, members of zero weight are ignored",
         ),
         Entry(
@@ -366,8 +366,21 @@ def _entries() -> list[Entry]:
 ENTRIES = _entries()
 
 
+def _budget_entry() -> Entry:
+    presets = "; ".join(
+        f"{name}: " + ", ".join(f"{key} = {value}" for key, value in values.items())
+        for name, values in config.BUDGETS.items()
+    )
+    meaning = (
+        "budget preset the other settings start from: quick makes about a third of the default's waypoint "
+        "proposals, thorough runs about three times its rounds; a key given here overrides the preset's value, "
+        f"and `--budget` on the command line replaces this key ({presets})"
+    )
+    return Entry("optimiser.budget", "string", _code('"default"'), _choices(tuple(config.BUDGETS)), meaning, None, None)
+
+
 def _optimiser_entries() -> list[Entry]:
-    rows = []
+    rows = [_budget_entry()]
     for name, item in config.SETTINGS.items():
         meta = item.metadata
         kind = {"int": "integer", "float": "number", "bool": "boolean", "choice": "string"}[meta["kind"]]

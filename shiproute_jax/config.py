@@ -117,6 +117,11 @@ class OptimiserConfig:
         if self.t_cold > self.t_hot:
             raise ShiprouteError(f"optimiser.t_cold = {self.t_cold:g} is above optimiser.t_hot = {self.t_hot:g}")
 
+    @classmethod
+    def preset(cls, budget: str = "default", **changes) -> OptimiserConfig:
+        """The settings of budget preset ``budget`` (see :data:`BUDGETS`), then ``changes`` on top."""
+        return cls(**{**BUDGETS[check_budget(budget, "budget")], **changes})
+
     def replace(self, **changes) -> OptimiserConfig:
         unknown = [k for k in changes if k not in SETTINGS]
         if unknown:
@@ -125,20 +130,54 @@ class OptimiserConfig:
 
     @classmethod
     def from_table(cls, table: Any, source: str = "<python>") -> OptimiserConfig:
-        """Settings from a scenario's ``[optimiser]`` table; errors name ``source`` and the key."""
+        """Settings from a scenario's ``[optimiser]`` table; errors name ``source`` and the key.
+
+        A ``budget`` key picks the preset (:data:`BUDGETS`) that the other keys start from; a key
+        given explicitly overrides the preset's value.
+        """
         if not isinstance(table, dict):
             raise ShiprouteError(f"{source}: optimiser must be a table ([optimiser]), got {table!r}")
+        table = dict(table)
+        where = "" if source == "<python>" else f"{source}: "
+        try:
+            preset = BUDGETS[check_budget(table.pop("budget", "default"), "optimiser.budget")]
+        except ShiprouteError as error:
+            raise ShiprouteError(f"{where}{error}") from None
         for key in table:
             if key not in SETTINGS:
                 raise ShiprouteError(f"{source}: unknown key 'optimiser.{key}'{_hint(key)}")
         values = {key: _checked(SETTINGS[key], value, f"optimiser.{key}", source) for key, value in table.items()}
         try:
-            return cls(**values)
+            return cls(**{**preset, **values})
         except ShiprouteError as error:
             raise ShiprouteError(f"{source}: {error}") from None
 
 
 SETTINGS = {item.name: item for item in dataclasses.fields(OptimiserConfig)}
+
+# The settings a budget preset decides; every other setting keeps its default.
+BUDGET_SETTINGS = ("rounds", "steps_per_round", "refine_rounds", "patience", "polish_steps")
+
+
+def _budget(**values) -> dict:
+    return {name: values.get(name, SETTINGS[name].default) for name in BUDGET_SETTINGS}
+
+
+# Budget presets, from the defaults: "default" is OptimiserConfig() exactly; "quick" makes about a
+# third of its waypoint proposals ((rounds + refine_rounds) x steps_per_round: 8 x 20 against 16 x 30);
+# "thorough" runs three times its rounds (patience scaled alike, so that they are not cut short).
+BUDGETS = {
+    "quick": _budget(rounds=4, steps_per_round=20, refine_rounds=4, patience=3, polish_steps=30),
+    "default": _budget(),
+    "thorough": _budget(rounds=36, refine_rounds=8, patience=15, polish_steps=120),
+}
+
+
+def check_budget(name, key: str) -> str:
+    """``name`` when it names a budget preset; else a one-line error naming ``key`` and the presets."""
+    if not isinstance(name, str) or name not in BUDGETS:
+        raise ShiprouteError(f"{key} = {name!r} is not one of {', '.join(map(repr, BUDGETS))}")
+    return name
 
 
 def _hint(key: str) -> str:

@@ -83,11 +83,68 @@ def infeasibility_reasons(problem, route) -> list[str]:
 
 
 def result_payload(problem, result) -> dict:
-    """The result's JSON object; an infeasible one carries ``reasons``."""
+    """The result's JSON object; an infeasible one carries ``reasons``.
+
+    With a departure date-time it adds ``departure_time``, ``arrival_time`` and ``eta`` (one per
+    waypoint) as ISO 8601 UTC date-times, and it always ends with ``units`` (:func:`result_units`).
+    """
     payload = reported_result(problem, result).to_json()
     if not result.feasible and not [reason for reason in payload.get("reasons") or [] if reason != NO_FEASIBLE_ROUTE]:
         payload["reasons"] = infeasibility_reasons(problem, result.route) or [NO_FEASIBLE_ROUTE]
+    payload.update(result_times(problem, payload["eta_hours"]))
+    payload["units"] = result_units(problem, payload)
     return payload
+
+
+def result_times(problem, eta_hours) -> dict:
+    """``departure_time``, ``arrival_time`` and ``eta`` (ISO 8601, UTC), or {} without a departure date-time."""
+    from ..io.export_common import departure_of, eta_iso
+
+    departure = departure_of(problem)
+    if departure is None or not len(eta_hours):
+        return {}
+    eta = eta_iso(departure, eta_hours)
+    return {"departure_time": eta_iso(departure, [0.0])[0], "arrival_time": eta[-1], "eta": eta}
+
+
+# The comfort penalty's unit for each comfort model (docs/model.md, Cost).
+COMFORT_UNITS = {"beam": "|z|^2 nm (z = Zv^T v + Zw^T w)", "linear": "|z| nm (z = Zv^T v + Zw^T w)"}
+ISO_TIME = "ISO 8601 date-time, UTC"
+FIXED_UNITS = {
+    "eta_hours": "hours after departure",
+    "initial_routes": "count",
+    "evaluations": "count (cost evaluations)",
+    "wall_seconds": "seconds",
+    "seed": "integer, no unit",
+    "alpha": "dimensionless weight of T against C, in [0, 1]",
+    "speeds_kn": "knots through the water, one per leg",
+    "arrival_hours": "hours after departure",
+    "departure_time": ISO_TIME,
+    "arrival_time": ISO_TIME,
+    "eta": f"{ISO_TIME}, one per waypoint",
+    "length_nm": "nautical miles",
+    "T": "hours",
+    "energy_MWh": "MWh",
+    "fuel_t": "tonnes",
+    "co2_t": "tonnes",
+}
+
+
+def result_units(problem, payload) -> dict:
+    """The unit of every numeric entry of ``payload`` (and of each ``cost`` part) present in it."""
+    comfort = COMFORT_UNITS.get(getattr(problem, "comfort_model", None), "comfort units (docs/model.md)")
+    plane = getattr(problem, "geometry", "plane") == "plane"
+    objective = "w_T T + w_C C + w_E E" if payload.get("objective") else "alpha T + (1 - alpha) C"
+    named = {
+        **FIXED_UNITS,
+        "route": "(x, y) in nautical miles" if plane else "(lon, lat) in degrees",
+        "S": f"{objective}: hours and comfort units as the objective weighs them (docs/model.md)",
+        "C": comfort,
+        "objective": "weights: time per hour, comfort per unit of C, energy per MWh",
+    }
+    units = {key: named[key] for key in payload if key in named}
+    units["cost"] = {key: named.get(key, "see docs/model.md") for key in payload.get("cost", {})}
+    return units
 
 
 def write_outputs(args, problem, result) -> None:

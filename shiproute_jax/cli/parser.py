@@ -5,13 +5,21 @@ from __future__ import annotations
 import argparse
 import pathlib
 
+from ..config import BUDGETS
 from ..errors import ShiprouteError
 
 # Seeds are integers in [0, 2^32) (docs/scenario.md).
 MAX_SEED = 2**32 - 1
 
+EPILOG = "Commands, flags, outputs and exit statuses: docs/cli.md. The scenario file (SCENARIO.toml): docs/scenario.md."
+DEMO_OUT = pathlib.Path("demo_result.json")
+
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("epilog", EPILOG)
+        super().__init__(*args, **kwargs)
+
     def error(self, message):  # one line, exit 2, like every user error
         raise ShiprouteError(f"{self.prog}: {message}")
 
@@ -29,7 +37,9 @@ def parse_seed(text) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="shiproute", description="Ship weather routing by parallel-tempering simulated annealing.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = parser.add_subparsers(
+        dest="command", required=True, parser_class=_Parser, metavar="COMMAND", help="one of the commands below"
+    )
     _add_solve(sub)
     _add_evaluate(sub)
     _add_sweep(sub)
@@ -37,76 +47,190 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _add_run_options(p) -> None:
-    p.add_argument("--seed", type=parse_seed, help="override the scenario's [optimiser] seed (0 .. 2^32 - 1)")
-    p.add_argument("--snap", action="store_true", help="move a start or end on land to the nearest open water")
-    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar, no summary")
-    p.add_argument("--verbose", "-v", action="store_true", help="print a summary of the optimiser's diagnostics")
+def _add_scenario(p) -> None:
+    p.add_argument("scenario", type=pathlib.Path, help="the scenario file (TOML; see docs/scenario.md)")
+
+
+def _add_budget(p, effect: str) -> None:
     p.add_argument(
-        "--ensemble", help="for a field with ensemble members: mean (expected cost), worst, or a member index"
+        "--budget",
+        choices=tuple(BUDGETS),
+        help="optimiser budget preset: quick (about a third of the default's proposals), default, or thorough "
+        f"(about 3x the rounds); {effect}",
+    )
+
+
+def _add_quiet_verbose(p) -> None:
+    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar, no summary (default: off)")
+    p.add_argument("--verbose", "-v", action="store_true", help="also print the optimiser's diagnostics (default: off)")
+
+
+def _add_run_options(p) -> None:
+    p.add_argument(
+        "--seed",
+        type=parse_seed,
+        help="seed of every random stream, an integer in [0, 2^32) (default: the scenario's optimiser.seed, else 0)",
+    )
+    _add_budget(
+        p,
+        "replaces the scenario's optimiser.budget, while its explicit [optimiser] keys (rounds, steps_per_round, "
+        "...) and --seed still win (default: the scenario's optimiser.budget, else default)",
+    )
+    p.add_argument(
+        "--snap",
+        action="store_true",
+        help="move a start or end on land to the nearest open water, as obstacles.snap = true (default: off)",
+    )
+    _add_quiet_verbose(p)
+    p.add_argument(
+        "--ensemble",
+        help="for a field with ensemble members: mean (expected cost), worst, or a member index "
+        "(default: the scenario's field.ensemble)",
     )
 
 
 def _add_exports(p) -> None:
-    p.add_argument("--geojson", type=pathlib.Path, help="write the route as a GeoJSON FeatureCollection")
-    p.add_argument("--gpx", type=pathlib.Path, help="write the route as a GPX 1.1 route")
-    p.add_argument("--csv", type=pathlib.Path, help="write one row per waypoint")
-    p.add_argument("--plot", type=pathlib.Path, help="write a PNG map of field, obstacles and routes")
+    p.add_argument(
+        "--geojson",
+        type=pathlib.Path,
+        help="write the route as a GeoJSON FeatureCollection (coordinates as in the scenario; default: none)",
+    )
+    p.add_argument(
+        "--gpx",
+        type=pathlib.Path,
+        help="write the route as a GPX 1.1 route (degrees; UTC times with a departure date; default: none)",
+    )
+    p.add_argument(
+        "--csv",
+        type=pathlib.Path,
+        help="write one row per waypoint: position, eta_hours (hours after departure), leg_length_nm, leg_cost "
+        "(default: none)",
+    )
+    p.add_argument("--plot", type=pathlib.Path, help="write a PNG map of field, obstacles and routes (default: none)")
 
 
 def _add_solve(sub) -> None:
-    solve = sub.add_parser("solve", help="optimise the route of a scenario")
-    solve.add_argument("scenario", type=pathlib.Path)
-    solve.add_argument("--out", type=pathlib.Path, required=True, help="result JSON")
+    solve = sub.add_parser(
+        "solve",
+        help="optimise the route of a scenario",
+        description="Optimise the route of a scenario and write the result JSON.",
+    )
+    _add_scenario(solve)
+    solve.add_argument(
+        "--out",
+        type=pathlib.Path,
+        required=True,
+        help="required: where to write the result JSON (route, eta_hours in hours, cost, units; see docs/cli.md)",
+    )
     _add_run_options(solve)
     _add_exports(solve)
 
 
 def _add_evaluate(sub) -> None:
-    evaluate = sub.add_parser("evaluate", help="print the cost of a given route")
-    evaluate.add_argument("scenario", type=pathlib.Path)
-    evaluate.add_argument("route", type=pathlib.Path, help="JSON with a 'route' key, or GeoJSON")
-    evaluate.add_argument("--snap", action="store_true", help=argparse.SUPPRESS)
+    evaluate = sub.add_parser(
+        "evaluate",
+        help="print the cost of a given route",
+        description="Print the cost of a given route as JSON on standard output (no optimising).",
+    )
+    _add_scenario(evaluate)
+    evaluate.add_argument(
+        "route",
+        type=pathlib.Path,
+        help="the route: JSON with a 'route' key (as solve writes it, optional speeds_kn in knots per leg), "
+        "or GeoJSON (the first LineString)",
+    )
+    evaluate.add_argument(
+        "--snap",
+        action="store_true",
+        help="snap a start or end on land to open water first, so that the route may begin or end at the "
+        "snapped point (default: off)",
+    )
 
 
 def _add_sweep(sub) -> None:
     sweep = sub.add_parser(
-        "sweep", help="solve a study: alphas x departures x ensemble members x arrival times in one batch"
+        "sweep",
+        help="solve a study: alphas x departures x ensemble members x arrival times in one batch",
+        description="Solve a study: every combination of the axes given, in one compiled batch.",
     )
-    sweep.add_argument("scenario", type=pathlib.Path)
-    sweep.add_argument("--alpha", help="comma-separated alphas, e.g. 0.1,0.5,0.9")
+    _add_scenario(sweep)
+    sweep.add_argument(
+        "--alpha",
+        help="the alpha axis: comma-separated weights of time against comfort in [0, 1], e.g. 0.1,0.5,0.9 "
+        "(default: the scenario's alpha only)",
+    )
     sweep.add_argument(
         "--departures",
-        help="comma-separated departures: ISO date-times (2026-01-15T06:00) or hours after the scenario's",
+        help="the departure axis: comma-separated ISO date-times (2026-01-15T06:00) or hours after the "
+        "scenario's departure (default: the scenario's departure only)",
     )
-    sweep.add_argument("--departure-every", help="a departure axis from the scenario's departure: the step, e.g. 3h")
-    sweep.add_argument("--count", help="the number of departures of --departure-every")
     sweep.add_argument(
-        "--members", help="solve each ensemble member alone, in one batch: all, or indices such as 0,3,5"
+        "--departure-every",
+        help="a departure axis from the scenario's departure: the step, e.g. 90min, 3h, 1d or a bare number "
+        "of hours; needs --count (default: none)",
+    )
+    sweep.add_argument("--count", help="the number of departures of --departure-every, at most 100000 (default: none)")
+    sweep.add_argument(
+        "--members",
+        help="solve each ensemble member alone, in one batch: all, or indices such as 0,3,5 (default: none)",
     )
     sweep.add_argument(
         "--arrival",
-        help="comma-separated latest arrivals: hours after departure (30, 36h) or ISO date-times; "
-        "with a power model, the energy against passage time curve",
+        help="the arrival axis: comma-separated latest arrivals, hours after departure (30, 36h, 1.5d) or ISO "
+        "date-times; with a power model, the energy against passage time curve (default: the scenario's arrival)",
     )
-    sweep.add_argument("--max-memory", help="memory the study may use, e.g. 8GiB (default: the available memory)")
-    sweep.add_argument("--out", type=pathlib.Path, required=True, help="study.nc (xarray Dataset) or sweep JSON")
+    sweep.add_argument(
+        "--max-memory",
+        help="memory the study may use, e.g. 8GiB or 512MiB (default: the memory available on the machine)",
+    )
+    sweep.add_argument(
+        "--out",
+        type=pathlib.Path,
+        required=True,
+        help="required: study.nc or .nc4 (an xarray Dataset), any other suffix: sweep JSON",
+    )
     sweep.add_argument(
         "--plot",
         type=pathlib.Path,
-        help="write a PNG of the routes and the trade-off (T/C front, or energy against arrival)",
+        help="write a PNG of the routes and the trade-off (T/C front, or energy against arrival) (default: none)",
     )
     _add_run_options(sweep)
 
 
 def _add_demo(sub) -> None:
-    demo = sub.add_parser("demo", help="the paper's field test: Thessaloniki to Agios Nikolaos on shipped data")
-    demo.add_argument("--out", type=pathlib.Path, default=pathlib.Path("demo_result.json"))
-    demo.add_argument("--plot", type=pathlib.Path, default=None)
-    demo.add_argument("--seed", type=parse_seed, default=None)
-    demo.add_argument("--quiet", "-q", action="store_true")
-    demo.add_argument("--verbose", "-v", action="store_true")
+    demo = sub.add_parser(
+        "demo",
+        help="the paper's field test: Thessaloniki to Agios Nikolaos on shipped data",
+        description="The paper's field test on shipped data: Thessaloniki to Agios Nikolaos through the "
+        f"Aegean islands. Writes {DEMO_OUT} unless --out says otherwise; no map, GeoJSON, GPX or CSV unless asked.",
+    )
+    demo.add_argument(
+        "--out", type=pathlib.Path, default=DEMO_OUT, help="where to write the result JSON (default: %(default)s)"
+    )
+    demo.add_argument(
+        "--plot",
+        type=pathlib.Path,
+        default=None,
+        help="write a PNG map of the field, the islands and the routes (default: no map)",
+    )
+    demo.add_argument(
+        "--seed",
+        type=parse_seed,
+        default=None,
+        help="seed of every random stream, an integer in [0, 2^32) (default: the demo scenario's, 0)",
+    )
+    _add_budget(
+        demo,
+        "replaces the shipped scenario's own rounds and steps (default: those, 10 rounds of 25 steps)",
+    )
+    _add_quiet_verbose(demo)
     exports = demo.add_argument_group("exports")
-    exports.add_argument("--geojson", type=pathlib.Path)
-    exports.add_argument("--gpx", type=pathlib.Path)
-    exports.add_argument("--csv", type=pathlib.Path)
+    exports.add_argument(
+        "--geojson", type=pathlib.Path, help="write the route as a GeoJSON FeatureCollection (default: none)"
+    )
+    exports.add_argument(
+        "--gpx", type=pathlib.Path, help="write the route as a GPX 1.1 route with UTC times (default: none)"
+    )
+    exports.add_argument(
+        "--csv", type=pathlib.Path, help="write one row per waypoint (lon, lat, eta_hours, ...) (default: none)"
+    )

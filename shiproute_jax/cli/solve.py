@@ -21,7 +21,7 @@ def load_problem_from(args):
     from ..io.scenario import load_scenario
     from ..loading import problem_from_scenario
 
-    scenario = load_scenario(args.scenario)
+    scenario = with_budget(load_scenario(args.scenario), getattr(args, "budget", None))
     if getattr(args, "snap", False) and scenario.obstacles is not None:
         import dataclasses
 
@@ -31,9 +31,25 @@ def load_problem_from(args):
     if mode is not None:
         from ..problem import with_ensemble
 
-        mode = int(mode) if mode.strip().isdigit() else mode.strip()
+        mode = int(mode) if mode.strip().isdecimal() else mode.strip()
         problem = with_ensemble(problem, mode, problem.member_weights, origin=f"--ensemble {args.ensemble}")
     return problem
+
+
+def with_budget(scenario, budget: str | None, shipped: bool = False):
+    """``scenario`` with ``--budget`` as its ``optimiser.budget`` (unchanged for None).
+
+    The scenario's explicit ``[optimiser]`` keys still override the preset, except in the
+    ``shipped`` demo scenario, whose own budget keys the preset replaces.
+    """
+    if budget is None:
+        return scenario
+    import dataclasses
+
+    from ..config import BUDGET_SETTINGS
+
+    keys = {k: v for k, v in scenario.optimiser.items() if not (shipped and k in BUDGET_SETTINGS)}
+    return dataclasses.replace(scenario, optimiser={**keys, "budget": budget})
 
 
 def say(args, message: str) -> None:
@@ -105,11 +121,12 @@ def cmd_demo(args) -> int:
 
     Returns the exit status: 0 for a feasible route, 1 for an infeasible one.
     """
-    from ..loading import load_problem
+    from ..io.scenario import load_scenario
+    from ..loading import problem_from_scenario
     from ..solver import solve
 
     check_outputs(args)
-    problem = load_problem(demo_scenario_path())
+    problem = problem_from_scenario(with_budget(load_scenario(demo_scenario_path()), args.budget, shipped=True))
     result = solve(problem, seed=args.seed, progress=not args.quiet)
     write_outputs(args, problem, result)
     if not args.quiet:

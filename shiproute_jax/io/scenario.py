@@ -18,7 +18,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from ..config import SETTINGS, OptimiserConfig
+from ..config import BUDGETS, SETTINGS, OptimiserConfig
 from . import validate as check
 from .scenario_types import (
     BUILTIN_COASTLINES,
@@ -298,6 +298,8 @@ def _rule(setting):
 
 # One source of truth: the settings, their defaults and ranges are declared once, in config.OptimiserConfig.
 OPTIMISER_RULES = {name: _rule(setting) for name, setting in SETTINGS.items()}
+# A budget preset (config.BUDGETS) that the other [optimiser] keys start from; OptimiserConfig.from_table applies it.
+OPTIMISER_RULES["budget"] = lambda value, source, key: check.choice(value, tuple(BUDGETS), source, key)
 
 
 def _optimiser(table, source: str) -> dict:
