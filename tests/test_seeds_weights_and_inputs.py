@@ -21,6 +21,8 @@ import json
 import numpy as np
 import pytest
 import xarray as xr
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from test_bad_input import assert_refused_in_one_line, plane, run_cli, to_toml
 from test_ensemble import beam_members
 
@@ -248,3 +250,51 @@ def test_infinite_cells_of_a_currents_file_are_filled_and_counted_in_a_warning(f
     assert code == 0 and not runtime_warnings, err
     lines = [line for line in err.splitlines() if line.startswith("shiproute: warning: ")]
     assert len(lines) == 1 and "currents_inf.nc" in lines[0] and "2 infinite cells" in lines[0], err
+
+
+INPUT_ROLES = ("scenario", "field", "currents", "obstacles")  # what solve and sweep read
+OUTPUT_OPTIONS_OF = {"solve": ("--out", "--geojson", "--gpx", "--csv", "--plot"), "sweep": ("--out",)}
+
+
+def _spelled(path, folder, spelling: str) -> str:
+    """``path`` spelled another way that names the same file."""
+    if spelling == "relative-dotted":
+        return str(folder / "." / "sub" / ".." / path.name)
+    if spelling == "symlink":
+        link = folder / f"link-to-{path.name}"
+        if not link.exists():
+            link.symlink_to(path)
+        return str(link)
+    return str(path)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    command=st.sampled_from(["solve", "sweep"]),
+    clashes=st.lists(st.tuples(st.integers(0, 4), st.sampled_from(INPUT_ROLES)), min_size=1, max_size=3),
+    spelling=st.sampled_from(["plain", "relative-dotted", "symlink"]),
+)
+def test_no_pairing_of_an_output_with_an_input_ever_changes_the_input(folder, tmp_path_factory, capsys, command,
+                                                                     clashes, spelling):  # fmt: skip
+    """Any outputs aimed at any of the files a run reads, spelled any way, are refused before any work
+    (exit 2, one line naming both roles), and every input keeps its bytes; no output is created."""
+    (folder / "sub").mkdir(exist_ok=True)
+    scenario = _scenario(
+        folder, "all-inputs", field={"file": "waves.nc"}, currents={"file": "currents.nc"},
+        obstacles={"file": "island.geojson"},
+    )  # fmt: skip
+    paths = {"scenario": scenario, "field": folder / "waves.nc",
+             "currents": folder / "currents.nc", "obstacles": folder / "island.geojson"}  # fmt: skip
+    options = OUTPUT_OPTIONS_OF[command]
+    fresh = tmp_path_factory.mktemp("fresh")
+    chosen = {options[index % len(options)]: role for index, role in clashes}
+    argv = [command, scenario] + (["--alpha", "0.2,0.8"] if command == "sweep" else [])
+    for option in options:
+        target = _spelled(paths[chosen[option]], folder, spelling) if option in chosen else fresh / option[2:]
+        argv += [option, target]
+    before = {role: path.read_bytes() for role, path in paths.items()}
+    code, err, _ = run_cli(argv, capsys)
+    assert code == 2 and err.count("\n") == 1, err
+    assert "overwrite an input" in err or "is an input" in err, err
+    assert {role: path.read_bytes() for role, path in paths.items()} == before
+    assert not any(fresh.iterdir())
