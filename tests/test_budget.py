@@ -3,6 +3,7 @@
 import dataclasses
 
 import pytest
+from test_cli import SCENARIO as CLI_SCENARIO
 
 from shiproute_jax.cli import main
 from shiproute_jax.cli.parser import build_parser
@@ -12,25 +13,7 @@ from shiproute_jax.errors import ShiprouteError
 from shiproute_jax.io.scenario import load_scenario
 from shiproute_jax.io.shipped import demo_scenario_path
 
-SCENARIO = """
-geometry = "plane"
-start = [0.0, 0.0]
-end = [100.0, 0.0]
-speed = 10.0
-alpha = 0.88
-
-[comfort]
-model = "beam"
-
-[field]
-wave = [0.0, 1.2]
-
-[waypoints]
-spacing = 5.0
-
-[optimiser]
-seed = 3
-"""
+SCENARIO = CLI_SCENARIO.replace("rounds = 6\n", "")  # the CLI tests' plane scenario, no budget keys of its own
 
 
 def _proposals(config: OptimiserConfig) -> int:

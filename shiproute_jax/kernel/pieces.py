@@ -84,10 +84,15 @@ def price_timed_pieces(legs: LegGeometry, start_hours, params: CostParams, field
         return jnp.sum(model.piece_comfort(z, legs.piece_tangents, pieces), axis=len(starts.shape) - 1)
 
     comfort, rate = jax.jvp(comfort_of, (z,), (z_rate,))
+    return _still_water_costs(legs, hours_each * Q, comfort, rate, inside, starts, z)
+
+
+def _still_water_costs(legs: LegGeometry, hours, comfort, rate, inside, starts, z, **weather) -> LegCosts:
+    """:class:`LegCosts` of legs sailed with no speed loss and no current (so no time rate of the hours)."""
     return LegCosts(
         length=legs.length,
         tangent=legs.tangent,
-        hours=hours_each * Q,
+        hours=hours,
         comfort=comfort,
         time_rate=rate,
         inside=jnp.all(inside, axis=-1),
@@ -98,6 +103,7 @@ def price_timed_pieces(legs: LegGeometry, start_hours, params: CostParams, field
         headway=jnp.ones_like(legs.length, bool),
         piece_inside=inside,
         piece_headway=jnp.ones_like(inside),
+        **weather,
     )
 
 
@@ -127,22 +133,8 @@ def _price_weather_pieces(legs: LegGeometry, start_hours, params: CostParams, fi
     comfort, rate, z = jax.jvp(comfort_of, (channels,), (rates,), has_aux=True)
     weather = weather_terms(channels, water, legs.piece_tangents, durations, pieces, params, model)
     energy = jnp.sum(weather.energy, axis=q_axis)
-    return LegCosts(
-        length=legs.length,
-        tangent=legs.tangent,
-        hours=hours_each * Q,
-        comfort=comfort,
-        time_rate=rate,
-        inside=jnp.all(inside, axis=-1),
-        piece_points=legs.piece_points,
-        piece_start_hours=starts,
-        z=z,
-        hours_rate=jnp.zeros_like(legs.length),
-        headway=jnp.ones_like(legs.length, bool),
-        piece_inside=inside,
-        piece_headway=jnp.ones_like(inside),
-        **weather_facts(weather, energy, jnp.zeros_like(energy), durations, water, q_axis),
-    )
+    facts = weather_facts(weather, energy, jnp.zeros_like(energy), durations, water, q_axis)
+    return _still_water_costs(legs, hours_each * Q, comfort, rate, inside, starts, z, **facts)
 
 
 class WeatherTerms(NamedTuple):
