@@ -230,11 +230,21 @@ def test_cli_page_names_every_flag_of_every_command():
                     assert flag in text, f"docs/cli.md does not mention {name} {flag}"
 
 
+def _user_facing_files():
+    """What users read: the package's code and data notes, the docs, the examples, notebooks and the README."""
+    yield from sorted((ROOT / "shiproute_jax").rglob("*.py"))
+    yield from sorted((ROOT / "shiproute_jax").rglob("*.md"))
+    yield from sorted((ROOT / "docs").glob("*.md"))
+    yield from sorted((ROOT / "examples").glob("*.toml"))
+    yield from sorted((ROOT / "notebooks").glob("*.ipynb"))
+    yield ROOT / "README.md"
+
+
 def test_the_package_cites_no_file_outside_the_repository():
-    """Docstrings and comments point at docs/, never at a SPEC file users cannot read."""
+    """Code, docs, examples and notebooks point at docs/, never at a SPEC file users cannot read."""
     offenders = [
         f"{path.relative_to(ROOT)}:{number}"
-        for path in sorted((ROOT / "shiproute_jax").rglob("*.py"))
+        for path in _user_facing_files()
         for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
         if re.search(r"\bSPEC\b|SPEC\.md", line)
     ]
