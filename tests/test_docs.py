@@ -20,7 +20,9 @@ from shiproute_jax.io.scenario import parse_scenario
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
-PAGES = ("index.md", "model.md", "scenario.md", "cli.md", "algorithm.md", "where-things-are.md", "extending.md")
+PAGES = (
+    "index.md", "model.md", "scenario.md", "cli.md", "algorithm.md", "where-things-are.md", "extending.md", "data.md"
+)  # fmt: skip
 
 
 def _generator():
