@@ -320,3 +320,17 @@ def test_evaluate_accepts_the_snapped_ends_and_longitudes_a_turn_apart(tmp_path,
     route.write_text(json.dumps({"route": [[360.0, 0.0], [360.5, 0.5], [-359.0, 1.0]]}))
     code, printed, err = run(["evaluate", sphere, route], capsys)
     assert code == 0, err
+
+
+def test_evaluate_says_when_a_route_breaks_the_waypoint_rule_and_is_silent_when_it_keeps_it(scenario, tmp_path, capsys):
+    # spacing 5 nm: a 100 nm single leg is over 2 L_d = 10 nm; 21 waypoints 5 nm apart keep the rule.
+    coarse, fine = tmp_path / "coarse.json", tmp_path / "fine.json"
+    coarse.write_text(json.dumps({"route": [[0.0, 0.0], [40.0, 3.0], [41.0, 3.0], [100.0, 0.0]]}))
+    fine.write_text(json.dumps({"route": [[5.0 * k, 0.0] for k in range(21)]}))
+    code, out, err = run(["evaluate", scenario, coarse], capsys)
+    assert code == 0 and json.loads(out)["feasible"] is True
+    (note,) = err.strip().splitlines()
+    assert "waypoint rule" in note and "legs 0, 2 are longer than 2 L_d = 10 nm" in note, note
+    assert "leg 1 is shorter than L_d / 2 = 2.5 nm" in note, note
+    code, out, err = run(["evaluate", scenario, fine], capsys)
+    assert code == 0 and err == "", err

@@ -7,7 +7,7 @@ import math
 import pathlib
 
 from ..errors import ShiprouteError
-from .solve import load_problem_from
+from .solve import load_problem_from, say
 
 # A route given to `evaluate` must begin and finish this close to the scenario's ends (nm).
 ROUTE_END_TOLERANCE_NM = 0.01
@@ -163,7 +163,45 @@ def cmd_evaluate(args) -> int:
     from ..io.export import json_text
 
     print(json_text(evaluation_payload(problem, route, speeds), "evaluate", indent=None), end="")
+    note = waypoint_rule_note(problem, route)
+    if note:
+        say(args, f"note: {note}")
     return 0
+
+
+def waypoint_rule_note(problem, route) -> str | None:
+    """What of the waypoint rule (docs/model.md) ``route`` breaks, in words; None when it keeps it.
+
+    ``evaluate`` prices a route exactly as given, so a hand-made route may
+    have legs the rule would split (over ``2 L_d``) or merge (under
+    ``L_d / 2``); its cost is still the route's own, but a solve would not
+    report such a route.
+    """
+    from ..geography.exact import obstacle_index
+    from ..geography.waypoint_rule import rule_violations
+
+    index = obstacle_index(problem.obstacles) if problem.obstacles else None
+    broken = rule_violations(route, problem.spacing, problem.geometry_object, index)
+    parts = []
+    if broken["long"]:
+        parts.append(f"{_legs(broken['long'])} longer than 2 L_d = {2 * problem.spacing:g} nm")
+    if broken["short"]:
+        parts.append(f"{_legs(broken['short'])} shorter than L_d / 2 = {problem.spacing / 2:g} nm")
+    if not parts:
+        return None
+    return (
+        "the route breaks the waypoint rule: "
+        + "; ".join(parts)
+        + " (priced as given; solve would split or merge them)"
+    )
+
+
+def _legs(indices: list) -> str:
+    """``leg 3 is`` or ``legs 0, 2 are`` (at most eight named)."""
+    if len(indices) == 1:
+        return f"leg {indices[0]} is"
+    shown = ", ".join(str(k) for k in indices[:8])
+    return f"legs {shown}" + (f" and {len(indices) - 8} more" if len(indices) > 8 else "") + " are"
 
 
 def evaluation_payload(problem, route, speeds=None) -> dict:
