@@ -96,17 +96,23 @@ class PhaseLog:
 
 
 class Progress:
-    """A progress bar over rounds that shows the best cost S so far (never rising)."""
+    """A progress bar over one phase's rounds that shows the best cost S so far (never rising).
 
-    def __init__(self, total: int, enabled: bool):
-        self.best = math.inf
+    The rate behind its ETA follows the latest rounds (``smoothing=1``), so
+    the first round's compilation stops inflating the ETA once a second
+    round is done. ``best`` carries the best S into the next phase's bar.
+    """
+
+    def __init__(self, total: int, enabled: bool, desc: str = "annealing", best: float = math.inf):
+        self.best = best
         self.bar = None
-        if enabled:
+        if enabled and total > 0:
             from tqdm.auto import tqdm
 
             self.bar = tqdm(
-                total=total, desc="annealing", unit="round", file=sys.stderr, delay=2.0, mininterval=0.5, leave=False
-            )
+                total=total, desc=desc, unit="round", file=sys.stderr, delay=2.0, mininterval=0.5, leave=False,
+                smoothing=1.0,
+            )  # fmt: skip
 
     def update(self, best_S) -> None:
         self.best = min(self.best, float(np.min(best_S)))
@@ -380,7 +386,7 @@ def _anneal(problem: Problem, batch: Batch, runtime: Runtime, opt, seed, progres
     state, context, scale, penalties = start_state(problem, batch, runtime, keys)
     ladder = init_ladder(scale, runtime.levels, opt.t_cold, opt.t_hot, spacing)
     refine_rounds = opt.refine_rounds if opt.adapt_waypoints else 0
-    bar = Progress(opt.rounds + refine_rounds, progress)
+    bar = Progress(opt.rounds, progress)  # the rounds as the user set them; the refinement has its own bar
     # Moves may stretch a leg to 3 L_d so the split rule (above 2 L_d) can fire.
     plan = PhasePlan(opt.rounds, 3.0 * spacing, 0.0, 4 if opt.adapt_waypoints else 0, opt.patience, *stopping)
     state, ladder = run_phase(state, ladder, context, runtime, opt, plan, bar, main)
@@ -394,6 +400,8 @@ def _anneal(problem: Problem, batch: Batch, runtime: Runtime, opt, seed, progres
         state, context, _, _ = start_state(problem, batch, runtime, keys, *start)
         refine.best_S.append(main.best_S[-1])
         plan = PhasePlan(refine_rounds, 2.0 * spacing, 0.5 * spacing)
+        bar.close()
+        bar = Progress(refine_rounds, progress, "refining", bar.best)
         state, ladder = run_phase(state, ladder, context, runtime, opt, plan, bar, refine)
     bar.close()
     finals = [best_routes(state, P, spacing, runtime.model)] + ([draft] if refine_rounds else [])
