@@ -13,6 +13,7 @@ from benchmarks.baselines.reference_cost import (
     CurrentGrid,
     ReferenceProblem,
     haversine_nm,
+    plane_wave_problem,
     route_cost,
     uniform_problem,
 )
@@ -171,20 +172,7 @@ def test_weather_limits_name_piece_value_and_limit():
 
 def test_time_beyond_the_last_step_and_speed_range():
     x, y, hours = np.array([-10.0, 110.0]), np.array([-10.0, 10.0]), np.array([0.0, 5.0])
-    pb = ReferenceProblem(
-        geometry="plane",
-        start=[0, 0],
-        end=[100, 0],
-        speed=10.0,
-        alpha=0.5,
-        model="beam",
-        Zw=np.eye(2),
-        Zv=np.zeros((2, 2)),
-        x=x,
-        y=y,
-        hours=hours,
-        values=np.zeros((2, 2, 2, 4)),
-    )
+    pb = plane_wave_problem([100, 0], x, y, hours, np.zeros((2, 2, 2, 4)), speed=10.0)
     res = voyage_cost(pb, ENERGY, np.array([[0, 0], [100, 0]], float), [10.0])
     assert not res["feasible"]
     assert any("piece 4 of 4" in r and "last step is 5.00 h" in r for r in res["reasons"]), res["reasons"]

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from benchmarks.baselines.reference_cost import ReferenceProblem, uniform_problem
+from benchmarks.baselines.reference_cost import plane_wave_problem, uniform_problem
 from benchmarks.baselines.reference_energy import KNOT_MS, PowerModel, Voyage, voyage_cost
 from benchmarks.reference.optimise import ReferenceInputs
 from benchmarks.reference_energy.optimise import energy_reference
@@ -45,20 +45,7 @@ def test_a_storm_above_the_wave_limit_is_sailed_round():
     storm = (np.abs(gx - 30.0) <= 8.0) & (np.abs(gy) <= 6.0)
     values = np.zeros((1, y.size, x.size, 2))
     values[0, ..., 1] = np.where(storm, 5.0, 0.5)  # Hs 5 m in the storm, 0.5 m elsewhere, going north
-    pb = ReferenceProblem(
-        geometry="plane",
-        start=[0, 0],
-        end=[60, 0],
-        speed=12.0,
-        alpha=0.5,
-        model="beam",
-        Zw=np.eye(2),
-        Zv=np.zeros((2, 2)),
-        x=x,
-        y=y,
-        hours=np.array([0.0]),
-        values=values,
-    )
+    pb = plane_wave_problem([60, 0], x, y, np.array([0.0]), values)
     res = energy_reference(_inputs(pb, 7.0, max_wave_height=4.0), use_cache=False)
     assert res["feasible"], res["reasons"]
     assert np.abs(res["route"][:, 1]).max() > 6.0

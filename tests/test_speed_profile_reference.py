@@ -6,7 +6,7 @@ at a known hour (slow in the seaway, fast after)."""
 import numpy as np
 import pytest
 
-from benchmarks.baselines.reference_cost import ReferenceProblem, straight_route, uniform_problem
+from benchmarks.baselines.reference_cost import plane_wave_problem, straight_route, uniform_problem
 from benchmarks.baselines.reference_energy import KNOT_MS, PowerModel, Voyage
 from benchmarks.baselines.speed_profile import SpeedObjective, constant_speed_for_arrival, optimise_speeds
 
@@ -36,20 +36,7 @@ def _dying_head_seas(hs=4.0, calm_from=8.0):
     hours = np.array([0.0, calm_from, calm_from + 0.5, 40.0])
     values = np.zeros((4, 2, 2, 2))
     values[:2, ..., 0] = -hs  # the waves go west: they come from ahead of a ship going east
-    return ReferenceProblem(
-        geometry="plane",
-        start=[0, 0],
-        end=[300, 0],
-        speed=12.0,
-        alpha=0.5,
-        model="beam",
-        Zw=np.eye(2),
-        Zv=np.zeros((2, 2)),
-        x=x,
-        y=y,
-        hours=hours,
-        values=values,
-    )
+    return plane_wave_problem([300, 0], x, y, hours, values)
 
 
 def test_head_seas_that_die_down_slow_the_ship_first():
@@ -105,20 +92,7 @@ def test_a_rising_sea_with_a_wave_limit_makes_the_ship_hurry():
     hours = np.array([0.0, 12.0, 40.0])
     values = np.zeros((3, 2, 2, 2))
     values[1:, ..., 0] = -4.0
-    pb = ReferenceProblem(
-        geometry="plane",
-        start=[0, 0],
-        end=[100, 0],
-        speed=12.0,
-        alpha=0.5,
-        model="beam",
-        Zw=np.eye(2),
-        Zv=np.zeros((2, 2)),
-        x=x,
-        y=y,
-        hours=hours,
-        values=values,
-    )
+    pb = plane_wave_problem([100, 0], x, y, hours, values)
     route = straight_route(pb, 9)
     free = optimise_speeds(pb, Voyage(power=PowerModel(), weights=(0, 0, 1), arrival_hours=12.5), route, 8.0, 16.0)
     assert free["feasible"] and free["cost"]["piece_hs_m"].max() > 3.0

@@ -229,6 +229,16 @@ def uniform_problem(*, geometry="plane", start, end, speed, alpha, model="beam",
         speed_loss=speed_loss)
 
 
+
+def plane_wave_problem(end, x, y, hours, values, speed=12.0) -> ReferenceProblem:
+    """Convenience: a plane voyage from (0, 0) to ``end`` through the gridded
+    ``values`` ((time, y, x, 2) waves, or (..., 4) waves and wind) on ``x``,
+    ``y`` and ``hours``; beam comfort on the waves alone (Zw = I, Zv = 0),
+    alpha 0.5."""
+    return ReferenceProblem(
+        geometry="plane", start=[0, 0], end=list(end), speed=speed, alpha=0.5, model="beam",
+        Zw=np.eye(2), Zv=np.zeros((2, 2)), x=x, y=y, hours=hours, values=values)
+
 def wave_vector_from_vhm0(hs, vmdr_deg):
     """Copernicus-style (VHM0, VMDR) -> propagation vector (east, north) (SPEC 3).
 
