@@ -19,6 +19,7 @@ from .problem import Problem
 from .problem_checks import check_arrival, check_endpoints, warn_if_ill_posed
 from .results import Diagnostics, Result
 from .seeding import densified, initial_routes
+from .stages import announce
 
 
 def solve(problem: Problem, seed: int | None = None, progress: bool = False) -> Result:
@@ -30,10 +31,12 @@ def solve(problem: Problem, seed: int | None = None, progress: bool = False) -> 
     notes = warn_if_ill_posed(problem)
     stages = {}
     started = time.perf_counter()
+    announce(progress, "seeding: the island-bypass families and the lattice corridors")
     seeds = initial_routes(problem, stages)
     initial = densified(problem, seeds)
     stages["seeding"] = time.perf_counter() - started
     started = time.perf_counter()
+    announce(progress, f"annealing {len(initial)} initial route(s); the first round also compiles the kernel")
     # The finish polishes the best routes against the exact coast, so the
     # kernel's own (raster-bounded) polish is not needed here.
     outcome = run_batch(
@@ -41,6 +44,7 @@ def solve(problem: Problem, seed: int | None = None, progress: bool = False) -> 
     )
     stages["annealing"] = time.perf_counter() - started
     started = time.perf_counter()
+    announce(progress, "finishing: the waypoint rule, the exact coast and a float64 polish of the best routes")
     family_rows, candidates = finish_seeds(problem, seeds, initial, outcome.candidates, outcome.candidate_speeds)
     stages["finishing"] = time.perf_counter() - started
     order = sorted(range(len(candidates)), key=lambda i: preference(candidates[i]))

@@ -127,3 +127,33 @@ def test_units_follow_the_geometry_the_comfort_model_and_the_voyage():
     assert units["cost"]["energy_MWh"] == "MWh" and units["cost"]["fuel_t"] == units["cost"]["co2_t"] == "tonnes"
     assert "w_E E" in units["cost"]["S"] and "objective" in units
     assert _numeric_keys(payload) <= set(units)
+
+
+def test_the_baseline_is_the_straight_line_at_the_scenario_speed_priced_in_closed_form(solved):
+    # Open water, 60 nm at 10 kn across a 1 m beam sea: T = 6 h, C = |w|^2 L = 60, S = 0.8 T + 0.2 C.
+    baseline = solved["baseline"]
+    assert baseline["name"] == "shortest sea route at the scenario's speed" and baseline["speed_kn"] == 10.0
+    assert baseline["cost"]["length_nm"] == pytest.approx(60.0, rel=1e-12)
+    assert baseline["cost"]["T"] == pytest.approx(6.0, rel=1e-12)
+    assert baseline["cost"]["C"] == pytest.approx(60.0, rel=1e-9)
+    assert baseline["cost"]["S"] == pytest.approx(0.8 * 6.0 + 0.2 * 60.0, rel=1e-9)
+    assert baseline["feasible"] is True and baseline["route"][0] == [0.0, 0.0] and baseline["route"][-1] == [60.0, 0.0]
+    assert max(np.diff(np.asarray(baseline["route"])[:, 0])) <= 2 * 6.0 + 1e-9  # the waypoint rule, as a solve keeps it
+    assert baseline["S_vs_baseline"] == pytest.approx(solved["cost"]["S"] / baseline["cost"]["S"] - 1.0, rel=1e-12)
+    assert baseline["S_vs_baseline"] <= 1e-9  # the optimiser never does worse than the route it started from
+    assert "baseline" in solved["units"]
+
+
+def test_the_baseline_goes_round_an_island_by_the_shortest_way(tmp_path):
+    from shiproute_jax.baseline import baseline_payload
+    from shiproute_jax.loading import load_problem
+
+    island = {"type": "Polygon", "coordinates": [[[20, -10], [40, -10], [40, 10], [20, 10], [20, -10]]]}
+    (tmp_path / "island.geojson").write_text(json.dumps({"type": "Feature", "properties": {}, "geometry": island}))
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO.format(departure="") + '\n[obstacles]\nfile = "island.geojson"\n')
+    payload = baseline_payload(load_problem(path), result_S=1.0)
+    # Over a corner of the island, along its side and down: 2 hypot(20, 10) + 20 nm.
+    assert payload["cost"]["length_nm"] == pytest.approx(2 * np.hypot(20.0, 10.0) + 20.0, rel=1e-9)
+    assert payload["feasible"] is True
+    assert payload["S_vs_baseline"] == pytest.approx(1.0 / payload["cost"]["S"] - 1.0, rel=1e-12)

@@ -19,6 +19,8 @@ import sys
 
 from ..errors import ShiprouteError
 from ..interrupts import EXIT_INTERRUPTED, INTERRUPTED_MESSAGE
+from ..stages import announce
+from .compare import cmd_compare
 from .evaluate import cmd_evaluate
 from .parser import build_parser
 from .solve import EXIT_INFEASIBLE, cmd_demo, cmd_solve
@@ -27,7 +29,7 @@ from .sweep import cmd_sweep
 EXIT_USER_ERROR = 2
 EXIT_INTERNAL_ERROR = 3
 
-COMMANDS = {"solve": cmd_solve, "evaluate": cmd_evaluate, "sweep": cmd_sweep, "demo": cmd_demo}
+COMMANDS = {"solve": cmd_solve, "evaluate": cmd_evaluate, "compare": cmd_compare, "sweep": cmd_sweep, "demo": cmd_demo}
 
 
 def _usable_cache(location: str) -> pathlib.Path | None:
@@ -73,6 +75,13 @@ def enable_compilation_cache() -> None:
         pass
 
 
+def _first_line(args) -> str:
+    """What a long-running command (one with ``--quiet``) says first, before jax is imported."""
+    if args.command == "demo":
+        return "demo: loading the shipped Aegean scenario (Thessaloniki to Agios Nikolaos) and jax"
+    return f"{args.command}: loading {args.scenario} and jax"
+
+
 def main(argv=None) -> int:
     """Run the command line; returns the exit status (docs/cli.md, Exit statuses).
 
@@ -90,6 +99,7 @@ def main(argv=None) -> int:
 
     try:
         args = build_parser().parse_args(argv)
+        announce(not getattr(args, "quiet", True), _first_line(args))
         enable_compilation_cache()
         with warnings.catch_warnings():
             # The summary says it once (and -q silences it): no second copy from Python's warnings.

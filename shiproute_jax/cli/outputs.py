@@ -86,12 +86,16 @@ def result_payload(problem, result) -> dict:
     """The result's JSON object; an infeasible one carries ``reasons``.
 
     With a departure date-time it adds ``departure_time``, ``arrival_time`` and ``eta`` (one per
-    waypoint) as ISO 8601 UTC date-times, and it always ends with ``units`` (:func:`result_units`).
+    waypoint) as ISO 8601 UTC date-times; then ``baseline``, the shortest sea route at the scenario's
+    speed priced the same way (:mod:`shiproute_jax.baseline`); it always ends with ``units`` (:func:`result_units`).
     """
     payload = reported_result(problem, result).to_json()
     if not result.feasible and not [reason for reason in payload.get("reasons") or [] if reason != NO_FEASIBLE_ROUTE]:
         payload["reasons"] = infeasibility_reasons(problem, result.route) or [NO_FEASIBLE_ROUTE]
     payload.update(result_times(problem, payload["eta_hours"]))
+    from ..baseline import baseline_payload
+
+    payload["baseline"] = baseline_payload(problem, result.cost["S"])
     payload["units"] = result_units(problem, payload)
     return payload
 
@@ -127,6 +131,7 @@ FIXED_UNITS = {
     "energy_MWh": "MWh",
     "fuel_t": "tonnes",
     "co2_t": "tonnes",
+    "baseline": "cost and route in the units of cost and route, speed_kn in knots, S_vs_baseline a fraction",
 }
 
 

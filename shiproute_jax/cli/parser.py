@@ -42,6 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_solve(sub)
     _add_evaluate(sub)
+    _add_compare(sub)
     _add_sweep(sub)
     _add_demo(sub)
     return parser
@@ -126,6 +127,28 @@ def _add_solve(sub) -> None:
     _add_exports(solve)
 
 
+ROUTE_FILE_HELP = (
+    "JSON with a 'route' key (as solve writes it; optional speeds_kn, knots per leg), GeoJSON (the first "
+    "LineString), or, by suffix, .gpx or .csv as solve's --gpx and --csv write them"
+)
+
+
+def _add_route_checks(p) -> None:
+    p.add_argument(
+        "--snap",
+        action="store_true",
+        help="snap a start or end on land to open water first, so that the route may begin or end at the "
+        "snapped point (default: off)",
+    )
+    p.add_argument(
+        "--snap-ends",
+        action="store_true",
+        help="move the route's first and last points onto the scenario's start and end (snapped to open water, "
+        "as --snap) when they lie within 5 nm of them, e.g. a route drawn from the raw port positions "
+        "(default: off; without it a route must begin and end within 0.01 nm)",
+    )
+
+
 def _add_evaluate(sub) -> None:
     evaluate = sub.add_parser(
         "evaluate",
@@ -133,17 +156,34 @@ def _add_evaluate(sub) -> None:
         description="Print the cost of a given route as JSON on standard output (no optimising).",
     )
     _add_scenario(evaluate)
+    evaluate.add_argument("route", type=pathlib.Path, help=f"the route: {ROUTE_FILE_HELP}")
+    _add_route_checks(evaluate)
     evaluate.add_argument(
-        "route",
-        type=pathlib.Path,
-        help="the route: JSON with a 'route' key (as solve writes it, optional speeds_kn in knots per leg), "
-        "or GeoJSON (the first LineString)",
-    )
-    evaluate.add_argument(
-        "--snap",
+        "--legs",
         action="store_true",
-        help="snap a start or end on land to open water first, so that the route may begin or end at the "
-        "snapped point (default: off)",
+        help="also print a table of the legs on standard error (length, hours, speeds, departure, cost, energy, "
+        "wave height) and add 'legs' and the waypoint rule's verdict 'waypoint_rule' to the JSON (default: off)",
+    )
+
+
+def _add_compare(sub) -> None:
+    compare = sub.add_parser(
+        "compare",
+        help="price several routes side by side, and draw them on one map",
+        description="Price several routes of one scenario exactly as given and print them side by side on "
+        "standard output, in the order given, each with its difference in S from the first; optionally draw them on "
+        "one map.",
+    )
+    _add_scenario(compare)
+    compare.add_argument(
+        "routes", type=pathlib.Path, nargs="+", metavar="ROUTE", help=f"two or more routes: {ROUTE_FILE_HELP}"
+    )
+    _add_route_checks(compare)
+    compare.add_argument(
+        "--out", type=pathlib.Path, help="also write the table as JSON: one object per route (default: none)"
+    )
+    compare.add_argument(
+        "--plot", type=pathlib.Path, help="write a PNG map of the field, the obstacles and every route (default: none)"
     )
 
 

@@ -18,6 +18,7 @@ EXIT_INFEASIBLE = 1
 
 
 def load_problem_from(args):
+    """The problem of ``args.scenario`` with the command's ``--budget``, ``--snap`` and ``--ensemble``."""
     from ..io.scenario import load_scenario
     from ..loading import problem_from_scenario
 

@@ -7,6 +7,7 @@ works headless and leaves no figure behind. Nothing here selects a backend.
 
 - :func:`plot_map`: wave height colour map and direction arrows at a time,
   obstacles, initial and optimal routes.
+- :func:`plot_routes`: several routes of one problem on one map (``shiproute compare``).
 - :func:`plot_convergence`, :func:`plot_ladder`: tempering diagnostics.
 - :func:`plot_pareto`, :func:`plot_sweep_routes`: an alpha sweep.
 - :func:`plot_leg_costs`: cost per leg along the route.
@@ -20,13 +21,15 @@ works headless and leaves no figure behind. Nothing here selects a backend.
 from __future__ import annotations
 
 from .diagnostics import plot_convergence, plot_ladder
-from .maps import field_slab, plot_map
-from .output import result_plot, save_figure, sweep_plot
+from .maps import field_slab, plot_map, plot_routes
+from .output import compare_plot, result_plot, save_figure, sweep_plot
 from .sweeps import plot_leg_costs, plot_pareto, plot_sweep_routes
 from .voyage import plot_energy_arrival, plot_speed_map, plot_voyage_profile, voyage_profile
 
 __all__ = [
     "plot_map",
+    "plot_routes",
+    "compare_plot",
     "plot_convergence",
     "plot_ladder",
     "plot_pareto",

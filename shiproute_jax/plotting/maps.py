@@ -221,9 +221,21 @@ def plot_map(problem, result=None, ax=None, hours: float = 0.0, families: bool =
     units) is cropped to the voyage's box plus a margin.
     """
     ax = new_axes(ax, figsize=(9, 7))
+    view = _draw_sea(ax, problem, route_polylines(problem, result, families), hours)
+    title = f"waves at {when(problem, hours)}"
+    if result is not None:
+        title = _draw_routes(ax, result, families, title)
+    draw_endpoints(ax, problem.start, problem.end)
+    decorate(ax, problem.geometry, view)
+    ax.set_title(title, fontsize=10)
+    ax.legend(loc="best", fontsize=8, framealpha=0.85)
+    return ax
+
+
+def _draw_sea(ax, problem, lines, hours: float):
+    """The waves at ``hours`` after departure and the obstacles, over a view that holds ``lines``; returns the view."""
     field = problem.field
     geometry = problem.geometry
-    lines = route_polylines(problem, result, families)
     all_x = np.concatenate([line[:, 0] for line in lines])
     centre_x = 0.5 * (float(np.nanmin(all_x)) + float(np.nanmax(all_x)))
     field_x = np.asarray(field.x, dtype=np.float64) + _longitude_shift(field.x, centre_x, geometry)
@@ -233,12 +245,28 @@ def plot_map(problem, result=None, ax=None, hours: float = 0.0, families: bool =
     _draw_waves(ax, field_x, field_y, slab, view)
     _draw_arrows(ax, field_x, field_y, slab, view)
     draw_obstacles(ax, problem.obstacles)
-    title = f"waves at {when(problem, hours)}"
-    if result is not None:
-        title = _draw_routes(ax, result, families, title)
+    return view
+
+
+# Colours of the routes of a comparison, in the order given (matplotlib's tab10, without its blue).
+COMPARE_COLOURS = ("#d62728", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf")
+
+
+def plot_routes(problem, routes: dict, ax=None, hours: float = 0.0):
+    """Several routes of one problem on one map, each in its own colour and named in the legend; returns the Axes.
+
+    ``routes`` maps a label (e.g. ``"a.json: S = 40.4"``) to an ``(n, 2)``
+    route in the problem's coordinates. The sea is drawn as :func:`plot_map` draws it.
+    """
+    ax = new_axes(ax, figsize=(9, 7))
+    lines = [np.asarray(route, dtype=np.float64).reshape(-1, 2) for route in routes.values()]
+    view = _draw_sea(ax, problem, route_polylines(problem, None, False, extra=lines), hours)
+    for i, (label, line) in enumerate(zip(routes, lines)):
+        colour = COMPARE_COLOURS[i % len(COMPARE_COLOURS)]
+        ax.plot(line[:, 0], line[:, 1], linewidth=2.2, color=colour, zorder=5 + i, label=label)
     draw_endpoints(ax, problem.start, problem.end)
-    decorate(ax, geometry, view)
-    ax.set_title(title, fontsize=10)
+    decorate(ax, problem.geometry, view)
+    ax.set_title(f"{len(lines)} routes; waves at {when(problem, hours)}", fontsize=10)
     ax.legend(loc="best", fontsize=8, framealpha=0.85)
     return ax
 

@@ -6,7 +6,7 @@ import pathlib
 
 from ..errors import ShiprouteError
 from .diagnostics import plot_convergence
-from .maps import plot_map
+from .maps import plot_map, plot_routes
 from .sweeps import arrival_study, plot_leg_costs, plot_pareto, plot_sweep_routes, sweep_rows
 from .voyage import plot_energy_arrival, plot_speed_map, plot_voyage_profile
 
@@ -47,6 +47,17 @@ def result_plot(problem, result, path, hours: float = 0.0, dpi: int = 130) -> pa
     diagnostics = getattr(result, "diagnostics", None)
     if diagnostics is not None:
         plot_convergence(diagnostics, ax=[fig.add_subplot(grid[1, 1]), fig.add_subplot(grid[2, 1])])
+    return save_figure(fig, path, dpi=dpi)
+
+
+def compare_plot(problem, routes: dict, path, dpi: int = 130) -> pathlib.Path:
+    """The ``--plot`` PNG of ``shiproute compare``: every route on one map (:func:`~.maps.plot_routes`), headless."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11, 8.5), layout="constrained")
+    FigureCanvasAgg(fig)
+    plot_routes(problem, routes, ax=fig.add_subplot(1, 1, 1))
     return save_figure(fig, path, dpi=dpi)
 
 
