@@ -20,6 +20,7 @@ from .geography.obstacles import attach_obstacles
 from .io import scenario as scenario_reader
 from .io import validate as check
 from .io.coastline import load_builtin, polygons_from_geojson
+from .io.field_extent import describe_range
 from .io.field_loading import field_from_spec, load_currents, load_field
 from .io.scenario_types import GEOMETRIES
 from .kernel.cost import COMFORT_MODELS
@@ -164,7 +165,8 @@ def arrival_hours_of(arrival, departure, field: Field, offset: float, where: str
     last = float(field.hours[-1]) - offset
     if not field.steady and hours > last + 1e-9:
         raise ShiprouteError(
-            f"{where}: {key} = {shown} lies beyond the forecast, whose last step is {last:g} h after departure"
+            f"{where}: {key} = {shown} lies beyond the forecast, whose last step is {last:g} h after departure "
+            f"(the forecast's time range: {describe_range(field, offset, departure)})"
         )
     return hours
 

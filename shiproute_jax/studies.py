@@ -25,6 +25,7 @@ from .batch import starting_speeds, working_capacity
 from .errors import InfeasibleProblemError, ShiprouteError
 from .evaluation import best_exact, evaluate_exact, preference
 from .finishing import FINISH_CANDIDATES, tighten_best
+from .io.field_extent import describe_range
 from .io.validate import describe_departure
 from .memory import available_memory_bytes, fixed_bytes, format_bytes, problem_bytes, study_memory_bytes
 from .neighbours import borrow_from_neighbours
@@ -155,7 +156,7 @@ def check_departures(problem: Problem, departure_hours) -> None:
         if not first <= hours <= last:
             raise InfeasibleProblemError(
                 f"{problem.source}: departure {describe_departure(problem.departure, hours)} lies outside the forecast's time "
-                f"range ({describe_departure(problem.departure, first)} to {describe_departure(problem.departure, last)})"
+                f"range ({describe_range(field, base, problem.departure)})"
             )
 
 
@@ -172,7 +173,8 @@ def check_arrivals(problem: Problem, arrival_hours, departure_hours) -> None:
     if late:
         raise InfeasibleProblemError(
             f"{problem.source}: arrival {late[0]:g} h after departure lies beyond the forecast, whose last step is "
-            f"{last:g} h after the latest departure of the study"
+            f"{last:g} h after the latest departure of the study "
+            f"(the forecast's time range: {describe_range(field, problem.departure_offset_hours, problem.departure)})"
         )
 
 

@@ -352,8 +352,8 @@ ERROR_CASES = [
     # field
     ({"field": DROP}, ["no [field] given"]),
     ({"field": 3}, ["field must be a table"]),
-    ({"field": {}}, ["[field]", "exactly one of field.file or field.wave", "neither"]),
-    ({"field.file": "field.nc"}, ["exactly one of field.file or field.wave", "both"]),
+    ({"field": {}}, ["[field]", "exactly one of field.file, field.builtin or field.wave", "neither"]),
+    ({"field.file": "field.nc"}, ["exactly one of field.file, field.builtin or field.wave", "both"]),
     ({"field": {"file": "field.nc", "wind": [1, 1]}}, ["field.wind", "only allowed with an inline field.wave"]),
     ({"field.wave": [1, 2, 3]}, ["field.wave", "[1, 2, 3]"]),
     ({"field.wave": ["a", 1]}, ["field.wave", "'a'"]),

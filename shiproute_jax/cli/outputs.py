@@ -11,6 +11,7 @@ except ModuleNotFoundError:  # Python 3.10
 
 from ..errors import ShiprouteError
 from ..io.outputs import PendingOutputs, check_output_paths
+from ..io.shipped import BUILTIN_FORECASTS, forecast_path
 
 OUTPUT_OPTIONS = ("out", "geojson", "gpx", "csv", "plot")
 NO_FEASIBLE_ROUTE = "no feasible route was found"
@@ -44,6 +45,9 @@ def scenario_files(scenario) -> list[tuple[str, pathlib.Path]]:
     for table, values in raw.items():
         if isinstance(values, dict) and isinstance(values.get("file"), str):
             found.append((f"the scenario's {table}.file", path.parent / values["file"]))
+    builtin = raw.get("field", {}).get("builtin") if isinstance(raw.get("field"), dict) else None
+    if builtin in BUILTIN_FORECASTS:
+        found.append(("the shipped forecast (field.builtin)", forecast_path(builtin)))
     return found
 
 

@@ -7,6 +7,7 @@ import numpy as np
 from ..errors import InfeasibleProblemError
 from ..kernel.field import Field
 from .longitudes import is_periodic
+from .validate import describe_departure
 
 
 def wrap_longitude(lon, field):
@@ -75,3 +76,13 @@ def describe_time(loaded, hours: float) -> str:
     at = loaded.reference_time + np.timedelta64(int(round(hours * 3600)), "s")
     end = loaded.reference_time + np.timedelta64(int(round(last * 3600)), "s")
     return f"time {at} lies outside the field's times {loaded.reference_time} .. {end}"
+
+
+def describe_range(field: Field, offset: float, departure) -> str:
+    """The forecast's time range as the user reads it: ``2026-01-15T00:00 to 2026-01-20T00:00``.
+
+    Date-times when there is a ``departure`` date (``offset``: hours from the
+    field's first time to it), else hours after departure (``+0 h to +72 h``).
+    """
+    first, last = float(field.hours[0]) - offset, float(field.hours[-1]) - offset
+    return f"{describe_departure(departure, first)} to {describe_departure(departure, last)}"

@@ -38,6 +38,7 @@ from .scenario_types import (
     Scenario,
     ShipSpec,
 )
+from .shipped import BUILTIN_FORECASTS, forecast_path
 from .validate import (
     DEFAULT_ALPHA,
     DEFAULT_CAPACITY,
@@ -70,7 +71,7 @@ TOP_LEVEL_KEYS = (
 )
 TABLE_KEYS = {
     "comfort": ("model", "Zw", "Zv"),
-    "field": ("file", "wave", "wind", "current", "ensemble", "member_weights"),
+    "field": ("file", "builtin", "wave", "wind", "current", "ensemble", "member_weights"),
     "currents": ("file",),
     "obstacles": ("file", "builtin", "clearance", "snap"),
     "waypoints": ("spacing", "capacity", "samples_per_leg"),
@@ -115,57 +116,29 @@ def _currents_file(raw: dict, source: str, base_dir: pathlib.Path) -> pathlib.Pa
     return check.existing_file(table["file"], base_dir, source, "currents.file")
 
 
+FIELD_SOURCES = ("file", "builtin", "wave")
+
+
 def _field_spec(raw: dict, source: str, base_dir: pathlib.Path) -> FieldSpec:
     if "field" not in raw:
-        raise check.fail(source, 'no [field] given: add a [field] table with file = "..." or wave = [east, north]')
+        raise check.fail(
+            source, 'no [field] given: add a [field] table with file = "...", builtin = "..." or wave = [east, north]'
+        )
     table = _table(raw, "field", source, TABLE_KEYS["field"])
-    if ("file" in table) == ("wave" in table):
-        given = "both" if "file" in table else "neither"
-        raise check.fail(source, f"[field] needs exactly one of field.file or field.wave, got {given}")
+    given = [f"field.{key}" for key in FIELD_SOURCES if key in table]
+    if len(given) != 1:
+        shown = "neither" if not given else ("both " if len(given) == 2 else "") + " and ".join(given)
+        raise check.fail(source, f"[field] needs exactly one of field.file, field.builtin or field.wave, got {shown}")
     current_file = _currents_file(raw, source, base_dir)
     if "current" in table and current_file is not None:
         raise check.fail(source, "field.current and [currents] file both give currents: keep one")
     if "file" in table:
-        if "wind" in table:
-            raise check.fail(
-                source, "field.wind is only allowed with an inline field.wave (a field file carries its own wind)"
-            )
-        if "current" in table:
-            raise check.fail(
-                source,
-                "field.current is only allowed with an inline field.wave "
-                "(with a field file, currents come from that file or from a [currents] file)",
-            )
-        ensemble = table.get("ensemble")
-        index = isinstance(ensemble, int) and not isinstance(ensemble, bool) and ensemble >= 0
-        if not (index or ensemble is None or ensemble in ("mean", "worst")):
-            raise check.fail(
-                source,
-                f'field.ensemble = {check.show(ensemble)}: expected "mean", "worst" or a member index (0, 1, ...)',
-            )
-        weights = table.get("member_weights")
-        if weights is not None:
-            if (
-                not isinstance(weights, list)
-                or not weights
-                or not all(
-                    isinstance(w, (int, float)) and not isinstance(w, bool) and 0 <= w < math.inf for w in weights
-                )
-                or max(weights) <= 0
-            ):
-                raise check.fail(
-                    source,
-                    f"field.member_weights = {check.show(weights)}: expected a list of finite non-negative numbers, not all zero",
-                )
-            weights = tuple(float(w) for w in weights)
-        return FieldSpec(
-            file=check.existing_file(table["file"], base_dir, source, "field.file"),
-            wave=None,
-            wind=None,
-            ensemble=ensemble,
-            member_weights=weights,
-            current_file=current_file,
+        return _file_field(
+            table, check.existing_file(table["file"], base_dir, source, "field.file"), None, current_file, source
         )
+    if "builtin" in table:
+        name = check.choice(table["builtin"], tuple(BUILTIN_FORECASTS), source, "field.builtin")
+        return _file_field(table, forecast_path(name), name, current_file, source)
     for key in ("ensemble", "member_weights"):
         if key in table:
             raise check.fail(source, f"field.{key} is only allowed with a field file (an inline field has no members)")
@@ -173,6 +146,52 @@ def _field_spec(raw: dict, source: str, base_dir: pathlib.Path) -> FieldSpec:
     wind = check.inline_wind(table["wind"], source) if "wind" in table else None
     current = check.inline_current(table["current"], source) if "current" in table else None
     return FieldSpec(file=None, wave=wave, wind=wind, current=current, current_file=current_file)
+
+
+def _file_field(table: dict, file: pathlib.Path, builtin: str | None, current_file, source: str) -> FieldSpec:
+    """A ``[field]`` read from ``file`` (the user's, or the shipped forecast ``builtin``): its ensemble keys checked."""
+    if "wind" in table:
+        raise check.fail(
+            source, "field.wind is only allowed with an inline field.wave (a field file carries its own wind)"
+        )
+    if "current" in table:
+        raise check.fail(
+            source,
+            "field.current is only allowed with an inline field.wave "
+            "(with a field file, currents come from that file or from a [currents] file)",
+        )
+    ensemble = table.get("ensemble")
+    index = isinstance(ensemble, int) and not isinstance(ensemble, bool) and ensemble >= 0
+    if not (index or ensemble is None or ensemble in ("mean", "worst")):
+        raise check.fail(
+            source,
+            f'field.ensemble = {check.show(ensemble)}: expected "mean", "worst" or a member index (0, 1, ...)',
+        )
+    return FieldSpec(
+        file=file,
+        wave=None,
+        wind=None,
+        ensemble=ensemble,
+        member_weights=_member_weights(table.get("member_weights"), source),
+        current_file=current_file,
+        builtin=builtin,
+    )
+
+
+def _member_weights(weights, source: str) -> tuple[float, ...] | None:
+    if weights is None:
+        return None
+    if (
+        not isinstance(weights, list)
+        or not weights
+        or not all(isinstance(w, (int, float)) and not isinstance(w, bool) and 0 <= w < math.inf for w in weights)
+        or max(weights) <= 0
+    ):
+        raise check.fail(
+            source,
+            f"field.member_weights = {check.show(weights)}: expected a list of finite non-negative numbers, not all zero",
+        )
+    return tuple(float(w) for w in weights)
 
 
 def _ship_number(value, source, key, low, high, low_open=False):

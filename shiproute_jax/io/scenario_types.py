@@ -85,6 +85,7 @@ class FieldSpec:
         the water moves TO (docs/model.md, Currents); only with an inline ``wave``.
       current_file: absolute path of the ``[currents]`` file, or None.
         Without either, currents come from ``file`` when it holds them.
+      builtin: the name of the shipped forecast ``file`` is (``[field] builtin``), or None.
     """
 
     file: pathlib.Path | None
@@ -94,6 +95,7 @@ class FieldSpec:
     member_weights: tuple[float, ...] | None = None
     current: tuple[float, float] | None = None
     current_file: pathlib.Path | None = None
+    builtin: str | None = None
 
 
 @dataclass(frozen=True)
