@@ -19,6 +19,7 @@ import sys
 
 from ..errors import ShiprouteError
 from ..interrupts import EXIT_INTERRUPTED, INTERRUPTED_MESSAGE
+from .data import cmd_data
 from .evaluate import cmd_evaluate
 from .parser import build_parser
 from .solve import EXIT_INFEASIBLE, cmd_demo, cmd_solve
@@ -27,7 +28,7 @@ from .sweep import cmd_sweep
 EXIT_USER_ERROR = 2
 EXIT_INTERNAL_ERROR = 3
 
-COMMANDS = {"solve": cmd_solve, "evaluate": cmd_evaluate, "sweep": cmd_sweep, "demo": cmd_demo}
+COMMANDS = {"solve": cmd_solve, "evaluate": cmd_evaluate, "sweep": cmd_sweep, "demo": cmd_demo, "data": cmd_data}
 
 
 def _usable_cache(location: str) -> pathlib.Path | None:

@@ -44,6 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_evaluate(sub)
     _add_sweep(sub)
     _add_demo(sub)
+    _add_data(sub)
     return parser
 
 
@@ -233,4 +234,56 @@ def _add_demo(sub) -> None:
     )
     exports.add_argument(
         "--csv", type=pathlib.Path, help="write one row per waypoint (lon, lat, eta_hours, ...) (default: none)"
+    )
+
+
+def _add_data(sub) -> None:
+    data = sub.add_parser(
+        "data",
+        help="prepare forecast files: cut a downloaded forecast to the voyage",
+        description="Prepare forecast files for a scenario (docs/data.md).",
+    )
+    actions = data.add_subparsers(dest="data_command", required=True, metavar="ACTION", help="cut")
+    cut = actions.add_parser(
+        "cut",
+        help="cut a forecast NetCDF to a box and a time window",
+        description="Cut a forecast NetCDF (Copernicus Marine, ERA5, or the reader's own names) to a box and a time "
+        "window, keeping one cell beyond each edge and one step before and after the window, so that sampling "
+        "inside them reads the same values as from the whole file. Prints what was kept on standard error.",
+    )
+    cut.add_argument("file", type=pathlib.Path, help="the forecast to cut (NetCDF, as downloaded)")
+    cut.add_argument(
+        "--out", type=pathlib.Path, required=True, help="required: the cut NetCDF to write (not the input file)"
+    )
+    cut.add_argument(
+        "--box",
+        metavar="W,S,E,N",
+        help="west, south, east, north in degrees, inside the file's extent; longitudes in either -180..180 or "
+        "0..360 (write --box=-10,35,5,45 when W is negative) (default: the whole extent)",
+    )
+    cut.add_argument(
+        "--margin",
+        default="0.25",
+        metavar="DEG",
+        help="degrees added to every side of --box, where the file has them (default: %(default)s)",
+    )
+    cut.add_argument(
+        "--hours",
+        metavar="H0,H1",
+        help="the time window, hours after --start (or the file's first time), inside the file's times; "
+        "the step at or before H0 and the one at or after H1 are kept too; write --hours=-6,24 when H0 is negative "
+        "(default: every time)",
+    )
+    cut.add_argument(
+        "--start",
+        metavar="ISO",
+        help="the date-time the hours of --hours count from, e.g. the departure 2026-01-15T06:00 (default: the "
+        "file's first time)",
+    )
+    cut.add_argument(
+        "--variables",
+        default="all",
+        metavar="all|used|NAMES",
+        help="the variables to keep: all, used (only those shiproute reads: VHM0/VMDR, wave_u/wave_v, u10/v10, "
+        "wind_u/wind_v, uo/vo, current_u/current_v) or comma-separated names (default: %(default)s)",
     )

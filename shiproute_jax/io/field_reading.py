@@ -74,8 +74,8 @@ def _short_reason(error: BaseException, limit: int = 120) -> str:
     return f"{type(error).__name__}: {text}" if text else type(error).__name__
 
 
-def open_dataset(path: pathlib.Path, origin: str, what: str = "field") -> xr.Dataset:
-    """The dataset at ``path``, loaded into memory and closed."""
+def open_dataset(path: pathlib.Path, origin: str, what: str = "field", load: bool = True) -> xr.Dataset:
+    """The dataset at ``path``, loaded into memory and closed (``load=False``: left open, read lazily)."""
     if not path.is_file():
         raise reading_error(origin, f"{what} file not found: {str(path)!r}")
     if not looks_like_netcdf(path):
@@ -83,6 +83,8 @@ def open_dataset(path: pathlib.Path, origin: str, what: str = "field") -> xr.Dat
     import xarray as xr
 
     try:
+        if not load:
+            return xr.open_dataset(path)
         with xr.open_dataset(path) as dataset:
             return dataset.load()
     # xarray's backends fail in many ways (OSError, ValueError, KeyError...)
@@ -184,20 +186,30 @@ def _float_hours(coordinate: xr.DataArray, origin: str) -> np.ndarray:
     return np.asarray(values, dtype=np.float64)
 
 
+def time_coordinate(dataset: xr.Dataset) -> xr.DataArray | None:
+    """The dataset's 1-D time coordinate (``time``, or ERA5's ``valid_time``), if any."""
+    return _time_coordinate(dataset, set(dataset.dims))
+
+
+def axis_hours(coordinate: xr.DataArray, origin: str) -> tuple[np.ndarray, np.datetime64 | None]:
+    """``(hours, reference_time)``: date-times as hours after the first (``reference_time``), or plain hours and None."""
+    stamps = _datetimes(coordinate, origin)
+    if stamps is None:
+        return _float_hours(coordinate, origin), None
+    if np.any(np.isnat(stamps)):
+        raise reading_error(origin, f"time {coordinate.name!r} has missing (NaT) values")
+    return (stamps - stamps[0]) / np.timedelta64(1, "h"), stamps[0].astype("datetime64[s]")
+
+
 def _time_axis(coordinate: xr.DataArray | None, departure, origin: str):
     """``(hours, reference_time, departure_offset_hours)`` of the field."""
     if coordinate is None:
         return np.array([0.0]), None, 0.0
     name = coordinate.name
-    stamps = _datetimes(coordinate, origin)
-    if stamps is None:
-        hours, reference, offset = _float_hours(coordinate, origin), None, 0.0
-    else:
-        if np.any(np.isnat(stamps)):
-            raise reading_error(origin, f"time {name!r} has missing (NaT) values")
-        hours = (stamps - stamps[0]) / np.timedelta64(1, "h")
-        reference = stamps[0].astype("datetime64[s]")
-        offset = _departure_offset(stamps, departure, origin, name)
+    hours, reference = axis_hours(coordinate, origin)
+    offset = 0.0
+    if reference is not None:
+        offset = _departure_offset(_datetimes(coordinate, origin), departure, origin, name)
     if not np.all(np.isfinite(hours)):
         raise reading_error(origin, f"time {name!r} has non-finite values")
     if np.any(np.diff(hours) <= 0):
