@@ -53,10 +53,10 @@ def test_every_help_text_expands():  # a stray % in a help text would break --he
         formatter._expand_help(action)
 
 
-@pytest.mark.parametrize("command", [None, "solve", "sweep", "evaluate", "demo"])
+@pytest.mark.parametrize("command", [None, "solve", "sweep", "evaluate", "demo", "data", "data cut"])
 def test_help_exits_0_and_points_to_the_docs(command, capsys):
     with pytest.raises(SystemExit) as stop:
-        main(([command] if command else []) + ["--help"])
+        main((command.split() if command else []) + ["--help"])
     assert stop.value.code == 0
     out = capsys.readouterr().out
     assert "docs/cli.md" in out and "docs/scenario.md" in out
@@ -67,3 +67,18 @@ def test_demo_help_names_its_default_outputs(capsys):
         main(["demo", "--help"])
     out = " ".join(capsys.readouterr().out.split())
     assert "(default: demo_result.json)" in out and "(default: no map)" in out
+
+
+def test_data_cut_help_gives_every_optional_flag_its_default(capsys):
+    with pytest.raises(SystemExit):
+        main(["data", "cut", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    for flag, default in [
+        ("--box", "(default: the whole extent)"),
+        ("--margin", "(default: 0.25)"),
+        ("--hours", "(default: every time)"),
+        ("--start", "(default: the file's first time)"),
+        ("--variables", "(default: all)"),
+    ]:
+        assert flag in out and default in out, flag
+    assert "--out OUT required" in out.replace(":", "")
