@@ -135,7 +135,8 @@ def test_the_shipped_forecast_cut_reads_the_same_values_inside_its_box_and_windo
     out = tmp_path / "cut.nc"
     box, window = (23.5, 37.0, 25.0, 38.5), (30.0, 40.0)
     err = _cut(capsys, SHIPPED, out, "--box", "23.5,37,25,38.5", "--hours", "30,40", "--margin", "0")
-    assert "longitude 23.5 to 25; latitude 37 to 38.5; time 2026-01-16T06:00:00 to 2026-01-16T18:00:00" in err
+    kept = "longitude 23.5 to 25; latitude 37 to 38.5; time 2026-01-16T06:00:00 to 2026-01-16T18:00:00"
+    assert f"{kept} (longitude 16 of 66, latitude 16 of 65, time 5 of 41, 4 of 4 variables)" in err
     points, hours = _interior(box, window)
     full, part = load_field(SHIPPED, "sphere", "2026-01-15"), load_field(out, "sphere", "2026-01-15")
     np.testing.assert_allclose(_samples(part, points, hours), _samples(full, points, hours), rtol=1e-9, atol=1e-12)

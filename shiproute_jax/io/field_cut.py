@@ -68,10 +68,11 @@ class Cut(NamedTuple):
 
     def summary(self) -> str:
         """One line: what was kept, the sizes and the bytes before and after."""
-        sizes = ", ".join(f"{dim} {kept} of {total}" for dim, (kept, total) in self.sizes.items())
+        sizes = "".join(f"{dim} {kept} of {total}, " for dim, (kept, total) in self.sizes.items())
+        ranges = "; ".join(self.kept) or "the whole extent and every time"
         return (
-            f"cut {str(self.source)!r} to {str(self.out)!r}: kept {'; '.join(self.kept)} "
-            f"(sizes {sizes}; {self.variables[0]} of {self.variables[1]} variables); "
+            f"cut {str(self.source)!r} to {str(self.out)!r}: kept {ranges} "
+            f"({sizes}{self.variables[0]} of {self.variables[1]} variables); "
             f"{_megabytes(self.bytes_before)} -> {_megabytes(self.bytes_after)}"
         )
 
