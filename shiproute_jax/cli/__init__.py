@@ -107,7 +107,8 @@ def main(argv=None) -> int:
 
     try:
         args = build_parser().parse_args(argv)
-        announce(not getattr(args, "quiet", True), _first_line(args))
+        if not getattr(args, "quiet", True):
+            announce(True, _first_line(args))
         enable_compilation_cache()
         with warnings.catch_warnings():
             # The summary says it once (and -q silences it): no second copy from Python's warnings.
