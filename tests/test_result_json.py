@@ -157,3 +157,22 @@ def test_the_baseline_goes_round_an_island_by_the_shortest_way(tmp_path):
     assert payload["cost"]["length_nm"] == pytest.approx(2 * np.hypot(20.0, 10.0) + 20.0, rel=1e-9)
     assert payload["feasible"] is True
     assert payload["S_vs_baseline"] == pytest.approx(1.0 / payload["cost"]["S"] - 1.0, rel=1e-12)
+
+
+def test_a_voyage_due_at_a_time_is_compared_with_the_constant_speed_that_arrives_on_time(tmp_path):
+    from shiproute_jax.baseline import ON_TIME_NAME, baseline_payload
+    from shiproute_jax.loading import load_problem
+
+    voyage = SCENARIO.format(departure="arrival = 10.0").replace("alpha = 0.8\n", "") + (
+        '\n[ship]\npower = "swopp3"\nspeed_range = [8.0, 16.0]\n\n[objective]\nenergy = 1.0\n'
+    )
+    path = tmp_path / "voyage.toml"
+    path.write_text(voyage)
+    payload = baseline_payload(load_problem(path), result_S=1.0)
+    # 60 nm due in 10 h, no speed loss or currents: 6 kn, below the range, so the slowest speed, 8 kn, early.
+    assert payload["name"] == ON_TIME_NAME and payload["speed_kn"] == pytest.approx(8.0, rel=1e-8)
+    path.write_text(voyage.replace("arrival = 10.0", "arrival = 5.0"))
+    payload = baseline_payload(load_problem(path), result_S=1.0)
+    assert payload["speed_kn"] == pytest.approx(12.0, rel=1e-8)  # 60 nm in 5 h
+    assert payload["cost"]["T"] == pytest.approx(5.0, rel=1e-8) and payload["cost"]["T"] <= 5.0
+    assert payload["feasible"] is True and payload["cost"]["energy_MWh"] > 0
