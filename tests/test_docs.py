@@ -251,3 +251,30 @@ def test_the_package_cites_no_file_outside_the_repository():
         if re.search(r"\bSPEC\b|SPEC\.md", line)
     ]
     assert not offenders, f"cite docs/ pages instead: {offenders}"
+
+
+# The project's files speak of the project alone: no work sessions, no tracker numbers.
+HISTORY_WORDS = re.compile(r"\b(?:issues?|issue's)\b|\b(?:sessions?|session's)\b", re.IGNORECASE)
+# Words that name something of the code, not of how it was made.
+HISTORY_WORDS_ALLOWED = ("test session", "pytest session")
+TEXT_SUFFIXES = {".py", ".md", ".toml", ".ipynb", ".txt", ".cfg", ".yml", ".yaml", ".sh", ".json"}
+
+
+def test_no_file_speaks_of_work_sessions_or_issue_numbers():
+    import subprocess
+
+    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True).stdout.splitlines()
+    if not tracked:
+        pytest.skip("not a git checkout")
+    offenders = []
+    for name in tracked:
+        path = ROOT / name
+        if path.suffix not in TEXT_SUFFIXES and name not in ("Makefile", ".ci/run") or not path.is_file():
+            continue
+        if path == pathlib.Path(__file__).resolve():
+            continue
+        for number, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+            lowered = line.lower()
+            if HISTORY_WORDS.search(line) and not any(allowed in lowered for allowed in HISTORY_WORDS_ALLOWED):
+                offenders.append(f"{name}:{number}: {line.strip()[:80]}")
+    assert not offenders, offenders
