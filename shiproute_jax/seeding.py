@@ -388,14 +388,14 @@ def densified(problem, seeds: list[Seed]) -> list[np.ndarray]:
     """Each seed's polyline with legs at most the waypoint spacing (the kernel's initial routes).
 
     A seed too long for ``waypoints.capacity`` at the spacing is split more
-    coarsely (``problem.seed_spacing``); seeds that fit at no spacing were
+    coarsely (``problem_checks.seed_spacing``); seeds that fit at no spacing were
     dropped before (``_within_capacity``).
     """
     return [densify_polyline(problem, seed.polyline) for seed in seeds]
 
 
 def densify_polyline(problem, polyline) -> np.ndarray:
-    """One initial polyline split at its :func:`~shiproute_jax.problem.seed_spacing` (the problem's if it cannot fit)."""
+    """One initial polyline split at its :func:`~shiproute_jax.problem_checks.seed_spacing` (the problem's if it cannot fit)."""
     from .problem_checks import seed_spacing
 
     spacing = seed_spacing(problem, polyline) or problem.spacing

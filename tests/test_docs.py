@@ -278,3 +278,40 @@ def test_no_file_speaks_of_work_sessions_or_issue_numbers():
             if HISTORY_WORDS.search(line) and not any(allowed in lowered for allowed in HISTORY_WORDS_ALLOWED):
                 offenders.append(f"{name}:{number}: {line.strip()[:80]}")
     assert not offenders, offenders
+
+
+DOTTED = re.compile(r"\bshiproute_jax(?:\.[A-Za-z_][A-Za-z0-9_]*)+")
+
+
+def _resolves(dotted: str) -> bool:
+    """Whether ``a.b.c`` is a module, or an attribute (of an attribute ...) of the longest module prefix."""
+    import importlib
+
+    parts = dotted.split(".")
+    for k in range(len(parts), 0, -1):
+        try:
+            target = importlib.import_module(".".join(parts[:k]))
+        except ImportError:
+            continue
+        for name in parts[k:]:
+            if not hasattr(target, name):
+                return False
+            target = getattr(target, name)
+        return True
+    return False
+
+
+def test_every_module_path_the_docs_and_code_name_imports():
+    files = [*PAGES_ON_DISK(), *sorted((ROOT / "shiproute_jax").rglob("*.py")), *sorted((ROOT / "examples").glob("*"))]
+    missing = set()
+    for path in files:
+        if path.suffix not in (".md", ".py", ".toml"):
+            continue
+        for dotted in DOTTED.findall(path.read_text(encoding="utf-8")):
+            if not _resolves(dotted.rstrip(".")):
+                missing.add(f"{path.relative_to(ROOT)}: {dotted}")
+    assert not missing, sorted(missing)
+
+
+def PAGES_ON_DISK():  # noqa: N802 - a list of paths, used like a constant
+    return [ROOT / "README.md", *sorted(DOCS.glob("*.md")), ROOT / "shiproute_jax" / "data" / "README.md"]
