@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 # pytest-xdist workers: the suite is compile-bound, one JAX process per core.
 TEST_WORKERS ?= 2
 
-.PHONY: demo test test-slow test-all lint bench clean
+.PHONY: demo test test-slow test-timed test-all lint bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,7 +27,12 @@ lint: $(STAMP)
 	$(VENV)/bin/lint-imports
 
 test-slow: $(STAMP)
-	$(PY) -m pytest -m slow -n $(TEST_WORKERS)
+	$(PY) -m pytest -m "slow and not timed" -n $(TEST_WORKERS)
+
+# Tests that check a wall time (a cold quick start within a minute, the first line within 2 s):
+# one at a time, with nothing else running, so that the time measured is the command's own.
+test-timed: $(STAMP)
+	$(PY) -m pytest -m timed -p no:xdist
 
 test-all: $(STAMP)
 	$(PY) -m pytest -n $(TEST_WORKERS)

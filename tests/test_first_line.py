@@ -34,7 +34,8 @@ def _read_terminal(master: int, proc, limit_s: float) -> list[tuple[float, str]]
     return lines
 
 
-@pytest.mark.slow  # a real solve in a subprocess on a terminal: CI runs it (make test-slow)
+@pytest.mark.slow  # a real solve in a subprocess on a terminal, timed: CI runs it alone (make test-timed)
+@pytest.mark.timed
 def test_the_first_line_comes_within_2_s_and_names_each_stage(tmp_path):
     import pty
 

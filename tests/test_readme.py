@@ -122,7 +122,8 @@ def _quick_start() -> tuple[str, str, list[list[str]]]:
     return name, scenario["text"], command_lines(commands["text"])
 
 
-@pytest.mark.slow  # a cold solve of an Aegean voyage: CI runs it (make test-slow)
+@pytest.mark.slow  # a cold solve of an Aegean voyage, timed: CI runs it alone (make test-timed)
+@pytest.mark.timed
 def test_the_quick_start_runs_as_the_readme_says_within_a_minute_cold(tmp_path):
     name, text, commands = _quick_start()
     (tmp_path / name).write_text(text)
