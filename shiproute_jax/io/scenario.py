@@ -20,21 +20,15 @@ except ModuleNotFoundError:  # Python 3.10
 
 from ..config import BUDGETS, SETTINGS, OptimiserConfig
 from . import validate as check
+from .scenario_ship import LIMITS_KEYS, SHIP_KEYS, limits_spec, objective_spec, ship_spec, sub_table
 from .scenario_types import (
     BUILTIN_COASTLINES,
     COMFORT_MODELS,
-    FUEL_CO2_FACTORS,
     GEOMETRIES,
-    POWER_MODELS,
-    SHIP_HULLS,
-    SHIP_LOADINGS,
-    SPEED_LOSS_MODELS,
-    SWOPP3_COEFFICIENTS,
     FieldSpec,
     LimitsSpec,
     ObjectiveSpec,
     ObstacleSpec,
-    PowerSpec,
     Scenario,
     ShipSpec,
 )
@@ -75,20 +69,9 @@ TABLE_KEYS = {
     "currents": ("file",),
     "obstacles": ("file", "builtin", "clearance", "snap"),
     "waypoints": ("spacing", "capacity", "samples_per_leg"),
-    "ship": (
-        "speed_loss",
-        "length_m",
-        "block_coefficient",
-        "displacement_m3",
-        "loading",
-        "hull",
-        "power",
-        "sfoc",
-        "fuel",
-        "speed_range",
-    ),
+    "ship": SHIP_KEYS,
     "objective": ("time", "comfort", "energy"),
-    "limits": ("max_wave_height", "max_wind"),
+    "limits": LIMITS_KEYS,
 }
 
 
@@ -96,19 +79,10 @@ TABLE_KEYS = {
 # Tables
 
 
-def _table(raw: dict, name: str, source: str, allowed) -> dict:
-    """The sub-table ``[name]`` (empty when absent), with its keys checked."""
-    table = raw.get(name, {})
-    if not isinstance(table, dict):
-        raise check.fail(source, f"{name} must be a table ([{name}]), got {check.show(table)}")
-    check.known_keys(table, allowed, source, prefix=f"{name}.")
-    return table
-
-
 def _currents_file(raw: dict, source: str, base_dir: pathlib.Path) -> pathlib.Path | None:
     if "currents" not in raw:
         return None
-    table = _table(raw, "currents", source, TABLE_KEYS["currents"])
+    table = sub_table(raw, "currents", source, TABLE_KEYS["currents"])
     if "file" not in table:
         raise check.fail(
             source, '[currents] needs currents.file = "..." (a NetCDF file with current_u/current_v or uo/vo)'
@@ -124,7 +98,7 @@ def _field_spec(raw: dict, source: str, base_dir: pathlib.Path) -> FieldSpec:
         raise check.fail(
             source, 'no [field] given: add a [field] table with file = "...", builtin = "..." or wave = [east, north]'
         )
-    table = _table(raw, "field", source, TABLE_KEYS["field"])
+    table = sub_table(raw, "field", source, TABLE_KEYS["field"])
     given = [f"field.{key}" for key in FIELD_SOURCES if key in table]
     if len(given) != 1:
         shown = "neither" if not given else ("both " if len(given) == 2 else "") + " and ".join(given)
@@ -194,92 +168,10 @@ def _member_weights(weights, source: str) -> tuple[float, ...] | None:
     return tuple(float(w) for w in weights)
 
 
-def _ship_number(value, source, key, low, high, low_open=False):
-    return check.number(
-        value, source, key, f"a number in {check.interval(low, high, low_open)}", low=low, high=high, low_open=low_open
-    )
-
-
-def ship_spec(raw: dict, source: str, speed: float) -> ShipSpec:
-    """The ``[ship]`` table, with defaults for what is not given (``speed``: the scenario's, inside any speed range)."""
-    table = _table(raw, "ship", source, TABLE_KEYS["ship"])
-    default = ShipSpec()
-    return ShipSpec(
-        **_ship_voyage(table, source, speed, default),
-        speed_loss=check.choice(
-            table.get("speed_loss", default.speed_loss), SPEED_LOSS_MODELS, source, "ship.speed_loss"
-        ),
-        length_m=_ship_number(
-            table.get("length_m", default.length_m), source, "ship.length_m", 10.0, 500.0, low_open=True
-        ),
-        block_coefficient=_ship_number(
-            table.get("block_coefficient", default.block_coefficient), source, "ship.block_coefficient", 0.5, 0.9
-        ),
-        displacement_m3=check.number(
-            table.get("displacement_m3", default.displacement_m3),
-            source,
-            "ship.displacement_m3",
-            "a positive number of m^3",
-            low=0.0,
-            low_open=True,
-        ),
-        loading=check.choice(table.get("loading", default.loading), SHIP_LOADINGS, source, "ship.loading"),
-        hull=check.choice(table.get("hull", default.hull), SHIP_HULLS, source, "ship.hull"),
-    )
-
-
-def _ship_voyage(table: dict, source: str, speed: float, default: ShipSpec) -> dict:
-    """The ship's power model, fuel and speed range (docs/model.md, Power), as ``ShipSpec`` fields."""
-    power = None
-    if "power" in table:
-        model, coefficients = check.power_model(
-            table["power"], source, models=POWER_MODELS, defaults=SWOPP3_COEFFICIENTS
-        )
-        power = PowerSpec(model=model, **coefficients)
-    speeds = check.speed_range(table["speed_range"], speed, source) if "speed_range" in table else None
-    return {
-        "power": power,
-        "sfoc": check.sfoc(table.get("sfoc", default.sfoc), source),
-        "fuel": check.fuel_type(table.get("fuel", default.fuel), FUEL_CO2_FACTORS, source),
-        "speed_range": speeds,
-    }
-
-
-def objective_spec(raw: dict, ship: ShipSpec, source: str) -> ObjectiveSpec | None:
-    """``[objective]``'s weights (None: the paper's alpha); refused beside ``alpha``, or pricing energy without power."""
-    if "objective" not in raw:
-        return None
-    if "alpha" in raw:
-        raise check.fail(
-            source, "[objective] replaces alpha: give the weights time, comfort and energy, or alpha, not both"
-        )
-    time, comfort, energy = check.objective_weights(raw["objective"], source)
-    if energy > 0 and ship.power is None:
-        raise check.fail(
-            source, f'objective.energy = {energy:g} needs a power model: add power = "swopp3" under [ship]'
-        )
-    return ObjectiveSpec(time=time, comfort=comfort, energy=energy)
-
-
-def limits_spec(raw: dict, source: str) -> LimitsSpec:
-    """``[limits]``: the weather limits, each a positive number (None: no limit)."""
-    table = _table(raw, "limits", source, TABLE_KEYS["limits"])
-    wave = table.get("max_wave_height")
-    wind = table.get("max_wind")
-    return LimitsSpec(
-        max_wave_height=None
-        if wave is None
-        else check.weather_limit(wave, source, "limits.max_wave_height", "m", check.MAX_WAVE_HEIGHT_M),
-        max_wind=None
-        if wind is None
-        else check.weather_limit(wind, source, "limits.max_wind", "m/s", check.MAX_WIND_MS),
-    )
-
-
 def _obstacle_spec(raw: dict, source: str, base_dir: pathlib.Path) -> ObstacleSpec | None:
     if "obstacles" not in raw:
         return None
-    table = _table(raw, "obstacles", source, TABLE_KEYS["obstacles"])
+    table = sub_table(raw, "obstacles", source, TABLE_KEYS["obstacles"])
     if ("file" in table) == ("builtin" in table):
         given = "both" if "file" in table else "neither"
         raise check.fail(source, f"[obstacles] needs exactly one of obstacles.file or obstacles.builtin, got {given}")
@@ -396,7 +288,7 @@ def parse_scenario(text, source: str = "<string>", base_dir=None) -> Scenario:
 def _build(raw: dict, source: str, base_dir: pathlib.Path) -> Scenario:
     check.known_keys(raw, TOP_LEVEL_KEYS, source)
     for name in TABLE_KEYS:
-        _table(raw, name, source, TABLE_KEYS[name])
+        sub_table(raw, name, source, TABLE_KEYS[name])
     geometry = check.choice(raw.get("geometry", DEFAULT_GEOMETRY), GEOMETRIES, source, "geometry")
     for key in ("start", "end"):
         if key not in raw:
