@@ -156,7 +156,15 @@ class OptimiserConfig:
 SETTINGS = {item.name: item for item in dataclasses.fields(OptimiserConfig)}
 
 # The settings a budget preset decides; every other setting keeps its default.
-BUDGET_SETTINGS = ("rounds", "steps_per_round", "refine_rounds", "patience", "polish_steps")
+BUDGET_SETTINGS = (
+    "rounds",
+    "steps_per_round",
+    "refine_rounds",
+    "patience",
+    "polish_steps",
+    "corridors",
+    "bypass_families",
+)
 
 
 def _budget(**values) -> dict:
@@ -164,10 +172,13 @@ def _budget(**values) -> dict:
 
 
 # Budget presets, from the defaults: "default" is OptimiserConfig() exactly; "quick" makes about a
-# third of its waypoint proposals ((rounds + refine_rounds) x steps_per_round: 8 x 20 against 16 x 30);
+# third of its waypoint proposals ((rounds + refine_rounds) x steps_per_round: 8 x 20 against 16 x 30)
+# from half the initial routes (2 corridors and 1 bypass family against 4 and 2), so half the finish;
 # "thorough" runs three times its rounds (patience scaled alike, so that they are not cut short).
 BUDGETS = {
-    "quick": _budget(rounds=4, steps_per_round=20, refine_rounds=4, patience=3, polish_steps=30),
+    "quick": _budget(
+        rounds=4, steps_per_round=20, refine_rounds=4, patience=3, polish_steps=30, corridors=2, bypass_families=1
+    ),
     "default": _budget(),
     "thorough": _budget(rounds=36, refine_rounds=8, patience=15, polish_steps=120),
 }
