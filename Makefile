@@ -12,7 +12,7 @@ TEST_WORKERS ?= 2
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[dev,bench,gshhs]'
+	$(PY) -m pip install -q -e '.[dev,bench,gshhs,distributed]'
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -10,6 +10,12 @@ any combination of the three axes (docs/cli.md, ``shiproute sweep``);
 ``sweep_alpha``, ``sweep_departure`` and ``sweep_members`` are one-axis
 shortcuts. A study is checked before any work: no axis empty, no value
 repeated, every departure inside the forecast's time range.
+
+A study in chunks (``chunk_size``) can send its chunks to a Dask cluster
+(``client``, :mod:`shiproute_jax.distributed`) and keep each finished chunk
+in a folder (``chunks``, :mod:`shiproute_jax.io.study_chunks`) so that an
+interrupted study resumes; a chunk's answer depends only on its problems and
+their seeds, so every layout gives the same study (docs/studies.md).
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from dataclasses import field as dataclass_field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -31,101 +38,7 @@ from .neighbours import borrow_from_neighbours
 from .problem import Problem
 from .problem_checks import check_arrival, check_endpoints
 from .seeding import densify_polyline, items_bar, study_initial_routes
-
-
-@dataclass
-class StudyEntry:
-    """The best route found for one (alpha, departure, member) of a study.
-
-    ``departure_offset_hours`` is on the field's own time axis (as
-    ``Problem.departure_offset_hours``); ``converged_round`` is the main-phase
-    round at which the best family's chains froze (None: it used its whole
-    budget) and ``proposals`` the waypoint proposals made for it (all families).
-    """
-
-    alpha: float
-    departure_offset_hours: float
-    route: np.ndarray
-    eta_hours: np.ndarray
-    cost: dict
-    feasible: bool
-    family: str
-    member: int | None = None  # the ensemble member optimised alone (sweep_members)
-    member_S: list | None = None  # the route's cost in every member, for an ensemble problem
-    converged_round: int | None = None
-    proposals: int = 0
-    borrowed_from: int | None = None  # the neighbouring entry whose route this is, when it was cheaper here
-    arrival_hours: float | None = None  # the latest arrival, hours after departure (an arrival axis, or the scenario's)
-    speeds: np.ndarray | None = None  # (n - 1,) each leg's speed through the water, when the speeds are free
-    reasons: list = dataclass_field(default_factory=list)  # why the route is infeasible, when it is
-
-    def to_json(self) -> dict:
-        extra = {}
-        if self.member is not None:
-            extra["member"] = int(self.member)
-        if self.member_S is not None:
-            extra["member_S"] = [float(v) for v in self.member_S]
-        if self.arrival_hours is not None:
-            extra["arrival_hours"] = float(self.arrival_hours)
-        if self.speeds is not None:
-            extra["speeds_kn"] = [float(v) for v in self.speeds]
-        if not self.feasible:
-            extra["reasons"] = [str(reason) for reason in self.reasons]
-        return {
-            "alpha": float(self.alpha),
-            **extra,
-            "departure_offset_hours": float(self.departure_offset_hours),
-            "route": self.route.tolist(),
-            "eta_hours": self.eta_hours.tolist(),
-            "cost": {k: float(v) for k, v in self.cost.items()},
-            "feasible": bool(self.feasible),
-            "family": self.family,
-            "converged_round": None if self.converged_round is None else int(self.converged_round),
-            "proposals": int(self.proposals),
-            "borrowed_from": None if self.borrowed_from is None else int(self.borrowed_from),
-        }
-
-
-@dataclass
-class StudyAxes:
-    """The axes a study spans (None: not an axis, the scenario's value holds).
-
-    ``departure_hours`` are hours after the scenario's departure.
-    """
-
-    alphas: list | None = None
-    departure_hours: list | None = None
-    members: list | None = None
-    arrival_hours: list | None = None  # hours after departure
-
-    def present(self) -> list[str]:
-        names = (
-            ("alpha", self.alphas),
-            ("departure", self.departure_hours),
-            ("member", self.members),
-            ("arrival", self.arrival_hours),
-        )
-        return [name for name, values in names if values is not None]
-
-
-@dataclass
-class Study:
-    """Entries in axis order (alpha outermost, then departure, then member, then arrival), and what the study cost."""
-
-    entries: list
-    wall_seconds: float
-    evaluations: int
-    diagnostics: object
-    axes: StudyAxes = dataclass_field(default_factory=StudyAxes)
-    chunks: int = 1
-
-    def results_json(self) -> list:
-        return [entry.to_json() for entry in self.entries]
-
-    def pareto(self) -> np.ndarray:
-        """``(n, 2)`` voyage time (h) against comfort for each entry, in entry order."""
-        return np.array([[e.cost["T"], e.cost["C"]] for e in self.entries])
-
+from .study_results import ChunkOutcome, Study, StudyAxes, StudyEntry
 
 # --------------------------------------------------------------------------
 # Checks
@@ -192,6 +105,9 @@ def run_study(
     budgets: bool = True,
     finish: bool = True,
     compaction: str = "auto",
+    chunk_size: int | None = None,
+    client=None,
+    chunks=None,
 ) -> Study:
     """Solve every (alpha, departure, member) of the given axes in one compiled batch.
 
@@ -212,7 +128,14 @@ def run_study(
     in open water its best route is polished in float64 (a twentieth of a
     second); ``finish=False`` skips it. ``compaction`` ("auto", "always", "never"):
     whether converged problems' lanes are dropped from the batch
-    (:mod:`shiproute_jax.lanes`).
+    (:mod:`shiproute_jax.lanes`). ``chunk_size``: at most this many
+    combinations per batch (the memory limit may make them fewer; default:
+    :data:`DISTRIBUTED_CHUNK_SIZE` with a ``client``, else the memory's
+    size). ``client``: a ``dask.distributed.Client`` whose workers solve the
+    chunks, one task each (docs/studies.md). ``chunks``: a
+    :class:`~shiproute_jax.io.study_chunks.ChunkStore` that keeps each
+    finished chunk and hands back those of an earlier run. The study is the
+    same, value for value, for the same chunk size with or without a client.
     """
     axes = StudyAxes(
         alphas=None if alphas is None else check_axis("alpha", [float(a) for a in alphas]),
@@ -222,6 +145,13 @@ def run_study(
         members=None if members is None else check_axis("member", [int(m) for m in members]),
         arrival_hours=None if arrival_hours is None else check_axis("arrival", [float(h) for h in arrival_hours]),
     )
+    problem = _checked(problem, axes)
+    layout = ChunkLayout(memory_limit, chunk_size, client, chunks)
+    return _study(problem, axes, seed, progress, layout, (budgets, compaction), finish)
+
+
+def _checked(problem: Problem, axes: StudyAxes) -> Problem:
+    """Refuse axes the problem cannot take; the problem that studies them (single members for a member axis)."""
     if axes.alphas is not None and problem.objective is not None:
         raise ShiprouteError(
             f"{problem.source}: an alpha axis weighs time against comfort as the paper does, "
@@ -231,9 +161,7 @@ def run_study(
         check_departures(problem, axes.departure_hours)
     if axes.arrival_hours is not None:
         check_arrivals(problem, axes.arrival_hours, axes.departure_hours or [0.0])
-    if axes.members is not None:
-        problem = _single_members(problem, axes.members)
-    return _study(problem, axes, seed, progress, memory_limit, (budgets, compaction), finish)
+    return problem if axes.members is None else _single_members(problem, axes.members)
 
 
 def _single_members(problem: Problem, members: list) -> Problem:
@@ -247,6 +175,35 @@ def _single_members(problem: Problem, members: list) -> Problem:
             f"{problem.source}: ensemble member {bad[0]} does not exist (the field has {problem.members} members)"
         )
     return problem
+
+
+DISTRIBUTED_CHUNK_SIZE = 8  # combinations per task when a client is given and no chunk size is
+
+
+@dataclass
+class ChunkLayout:
+    """How a study is cut and where its chunks run: the memory limit, a chunk size, a Dask client, a chunk store."""
+
+    memory_limit: int | None = None
+    chunk_size: int | None = None
+    client: object = None
+    store: object = None
+    timings: list = dataclass_field(default_factory=list)  # each chunk solved: its distributed.TaskTiming
+
+    def size(self, problem: Problem, longest: list, combinations: int) -> int:
+        """Combinations per chunk: the memory's size, capped by the chunk size asked for (or the distributed default)."""
+        size = chunk_size(problem, longest, combinations, self.memory_limit)
+        asked = self.chunk_size or (DISTRIBUTED_CHUNK_SIZE if self.client is not None else None)
+        if asked is not None:
+            if int(asked) < 1:
+                raise ShiprouteError(f"study: chunk size {asked} must be at least 1")
+            size = min(size, int(asked))
+        return size
+
+    @property
+    def plain(self) -> bool:
+        """The study as it always ran: in this process, nothing kept."""
+        return self.chunk_size is None and self.client is None and self.store is None
 
 
 @dataclass
@@ -269,7 +226,7 @@ class _Setup:
 
 
 def _study(
-    problem: Problem, axes: StudyAxes, seed, progress, memory_limit, stopping=(True, "auto"), finish=True
+    problem: Problem, axes: StudyAxes, seed, progress, layout: ChunkLayout, stopping=(True, "auto"), finish=True
 ) -> Study:
     wall = time.perf_counter()
     check_endpoints(problem)
@@ -296,19 +253,49 @@ def _study(
         finish,
     )
     longest = [max(routes, key=len) for routes in initial]
-    size = chunk_size(problem, longest, len(combos), memory_limit)
-    starts = list(range(0, len(combos), size))
-    entries, evaluations, diagnostics = [], 0, None
-    for start in items_bar(starts, progress, "study", "chunk"):
-        chunk_entries, outcome = _run_chunk(setup, combos, start, size, progress and len(starts) == 1)
-        entries += chunk_entries
-        evaluations += outcome.evaluations
-        diagnostics = diagnostics or outcome.diagnostics
+    work = ChunkWork(setup, combos, layout.size(problem, longest, len(combos)))
+    if layout.plain:
+        outcomes = _chunks_in_process(work, progress)
+    else:
+        from .distributed import run_chunks
+
+        outcomes = run_chunks(solve_chunk, work, layout, ChunkOutcome.from_record, progress)
+    entries = [entry for outcome in outcomes for entry in outcome.entries]
+    evaluations = sum(outcome.evaluations for outcome in outcomes)
+    diagnostics = next((outcome.diagnostics for outcome in outcomes if outcome.diagnostics is not None), None)
     members = 1 if setup.weightings is None else len(setup.weightings)
     arrivals = len(axes.arrival_hours or [None])
     alphas = len(combos) // (len(departures) * members * arrivals)
     borrow_from_neighbours(problem, entries, combos, (alphas, len(departures), members, arrivals), weightings)
-    return Study(entries, time.perf_counter() - wall, evaluations, diagnostics, axes, chunks=len(starts))
+    wall = time.perf_counter() - wall
+    return Study(entries, wall, evaluations, diagnostics, axes, chunks=len(outcomes), timings=layout.timings)
+
+
+class ChunkWork(NamedTuple):
+    """What every chunk of a study shares (sent once to each worker): the setup, the combinations, the chunk size."""
+
+    setup: _Setup
+    combos: list
+    size: int
+
+    def starts(self) -> list[int]:
+        return list(range(0, len(self.combos), self.size))
+
+    def problems(self, start: int) -> int:
+        """The combinations of the chunk that begins at ``start`` (the last one may hold fewer)."""
+        return len(self.combos[start : start + self.size])
+
+
+def solve_chunk(work: ChunkWork, start: int, progress: bool = False) -> ChunkOutcome:
+    """Solve the chunk of ``work`` that begins at combination ``start`` (a task of a distributed study)."""
+    entries, outcome = _run_chunk(work.setup, work.combos, start, work.size, progress)
+    return ChunkOutcome(entries, outcome.evaluations, outcome.diagnostics)
+
+
+def _chunks_in_process(work: ChunkWork, progress: bool) -> list[ChunkOutcome]:
+    starts = work.starts()
+    alone = progress and len(starts) == 1
+    return [solve_chunk(work, start, alone) for start in items_bar(starts, progress, "study", "chunk")]
 
 
 def _seeded(problem: Problem, combos: list, progress: bool) -> tuple[list, list]:

@@ -195,6 +195,35 @@ def _add_sweep(sub) -> None:
         help="write a PNG of the routes and the trade-off (T/C front, or energy against arrival) (default: none)",
     )
     _add_run_options(sweep)
+    _add_cluster_options(sweep)
+
+
+def _add_cluster_options(sweep) -> None:
+    cluster = sweep.add_argument_group("beyond one process (docs/studies.md)")
+    cluster.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="send the study's chunks to the existing Dask scheduler at ADDRESS, e.g. tcp://10.0.0.5:8786 "
+        "(default: none, the study runs in this process)",
+    )
+    cluster.add_argument(
+        "--workers",
+        metavar="N",
+        help="start a local Dask cluster of N worker processes, one thread each, for this study and stop it at the "
+        "end (default: none, the study runs in this process)",
+    )
+    cluster.add_argument(
+        "--chunk-size",
+        metavar="N",
+        help="at most N combinations per chunk, each chunk one task (default: 8 with --scheduler or --workers, "
+        "else as many as fit in memory)",
+    )
+    cluster.add_argument(
+        "--resume",
+        action="store_true",
+        help="reuse the finished chunks that an interrupted run of the same study left beside --out "
+        "(in OUT.chunks/), after checking that scenario and settings match (default: off, start afresh)",
+    )
 
 
 def _add_demo(sub) -> None:

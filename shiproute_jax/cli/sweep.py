@@ -10,6 +10,7 @@ from ..errors import ShiprouteError
 from ..io.outputs import PendingOutputs
 from .outputs import check_outputs, stage_plot
 from .solve import load_problem_from, say
+from .study_cluster import check_cluster_flags, study_options
 
 
 def _axis_items(text: str, option: str) -> list[str]:
@@ -239,6 +240,7 @@ def cmd_sweep(args) -> int:
             "sweep: give at least one axis: --alpha, --departures (or --departure-every), --members or --arrival"
         )
     memory = _parse_memory(args.max_memory)
+    check_cluster_flags(args)
     check_outputs(args)
     problem = load_problem_from(args)
     from ..studies import run_study
@@ -248,18 +250,16 @@ def cmd_sweep(args) -> int:
         if not members:
             raise ShiprouteError(f"{problem.source}: --members needs a field with a member (or number) dimension")
     t0 = time.perf_counter()
-    study = run_study(
-        problem,
+    axes = dict(
         alphas=alphas,
         departure_hours=_departure_hours(problem, departures, args),
         members=members,
         arrival_hours=_arrival_hours(problem, args.arrival, departures is not None),
-        seed=args.seed,
-        progress=not args.quiet,
-        memory_limit=memory,
     )
-    wall = time.perf_counter() - t0
-    _write_study(args, problem, study, wall)
+    with study_options(args, problem, axes, lambda text: say(args, text)) as options:
+        study = run_study(problem, **axes, seed=args.seed, progress=not args.quiet, memory_limit=memory, **options)
+        wall = time.perf_counter() - t0
+        _write_study(args, problem, study, wall)
     say(args, f"{len(study.entries)} problems ({' x '.join(study.axes.present())}) solved in {wall:.1f} s")
     return 0
 
