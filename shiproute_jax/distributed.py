@@ -186,7 +186,7 @@ def _on_client(client, solve, work, missing: dict, finished) -> None:
             except distributed.KilledWorker as error:
                 raise ShiprouteError(
                     f"study: chunk {futures[future]} ended its worker every time it ran ({error}); "
-                    "a worker short of memory dies so: try a smaller --chunk-size"
+                    "a worker short of memory dies so: try a smaller --per-chunk"
                 ) from None
             finished(futures[future], outcome, timing._replace(submitted=submitted, received=time.time()))
     finally:

@@ -21,7 +21,8 @@ from shiproute_jax.io.scenario import parse_scenario
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 PAGES = (
-    "index.md", "model.md", "scenario.md", "cli.md", "algorithm.md", "where-things-are.md", "extending.md", "data.md"
+    "index.md", "model.md", "scenario.md", "cli.md", "algorithm.md", "where-things-are.md", "extending.md", "data.md",
+    "studies.md",
 )  # fmt: skip
 
 

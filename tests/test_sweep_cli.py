@@ -32,12 +32,10 @@ polish_steps = 10
 """
 
 
-@pytest.fixture(scope="module")
-def scenario(tmp_path_factory):
-    """A beam sea that grows over two days (forecast 2026-01-15T00 to 2026-01-17T00, 6-hourly)."""
+def write_growing_sea(folder, text=SCENARIO):
+    """``folder/scenario.toml`` (``text``) and its beam sea that grows over two days (2026-01-15T00 to 17T00, 6-hourly)."""
     import xarray as xr
 
-    folder = tmp_path_factory.mktemp("study")
     hours = np.arange(0.0, 49.0, 6.0)
     x, y = np.linspace(-10, 110, 13), np.linspace(-60, 60, 13)
     growing = np.broadcast_to((0.2 + hours / 24.0)[:, None, None], (hours.size, y.size, x.size))
@@ -47,8 +45,13 @@ def scenario(tmp_path_factory):
         coords={"time": times.astype("datetime64[ns]"), "x": x, "y": y},
     ).to_netcdf(folder / "field.nc")
     path = folder / "scenario.toml"
-    path.write_text(SCENARIO)
+    path.write_text(text)
     return path
+
+
+@pytest.fixture(scope="module")
+def scenario(tmp_path_factory):
+    return write_growing_sea(tmp_path_factory.mktemp("study"))
 
 
 @pytest.mark.slow  # whole solves or studies: tens of seconds each on two cores

@@ -213,7 +213,7 @@ def _add_cluster_options(sweep) -> None:
         "end (default: none, the study runs in this process)",
     )
     cluster.add_argument(
-        "--chunk-size",
+        "--per-chunk",
         metavar="N",
         help="at most N combinations per chunk, each chunk one task (default: 8 with --scheduler or --workers, "
         "else as many as fit in memory)",

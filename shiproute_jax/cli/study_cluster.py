@@ -1,4 +1,4 @@
-"""``shiproute sweep`` beyond one process: ``--scheduler``, ``--workers``, ``--chunk-size``, ``--resume`` (docs/studies.md).
+"""``shiproute sweep`` beyond one process: ``--scheduler``, ``--workers``, ``--per-chunk``, ``--resume`` (docs/studies.md).
 
 Without these flags a study runs as it always has: in this process, in one
 batch (or in chunks of the memory's size), nothing kept on disk. With any
@@ -31,9 +31,9 @@ def _whole_number(text, flag: str, what: str) -> int | None:
 
 
 def check_cluster_flags(args) -> None:
-    """Refuse, before any work, a bad ``--workers``, ``--chunk-size`` or ``--scheduler``, or two that clash."""
+    """Refuse, before any work, a bad ``--workers``, ``--per-chunk`` or ``--scheduler``, or two that clash."""
     args.workers = _whole_number(args.workers, "--workers", "workers")
-    args.chunk_size = _whole_number(args.chunk_size, "--chunk-size", "combinations per chunk")
+    args.per_chunk = _whole_number(args.per_chunk, "--per-chunk", "combinations per chunk")
     if args.workers is not None and args.workers > MAX_WORKERS:
         raise ShiprouteError(
             f"--workers: {args.workers} local workers is more than {MAX_WORKERS}; for a larger cluster start a "
@@ -52,7 +52,7 @@ def check_cluster_flags(args) -> None:
 
 
 def _kept(args) -> bool:
-    return any((args.scheduler, args.workers, args.chunk_size, args.resume))
+    return any((args.scheduler, args.workers, args.per_chunk, args.resume))
 
 
 @contextlib.contextmanager
@@ -66,10 +66,13 @@ def study_options(args, problem, axes: dict, say):
     store = ChunkStore(chunk_folder(args.out), study_fingerprint(args, problem, axes), resume=args.resume)
     store.check_kept()
     with _client(args, say) as client:
-        yield {"chunk_size": args.chunk_size, "client": client, "chunks": store}
-    if store.reused or store.unreadable:
-        unreadable = f" ({len(store.unreadable)} unreadable, solved again)" if store.unreadable else ""
-        say(f"resumed: {store.reused} chunk(s) taken from {store.folder}/{unreadable}")
+        yield {"chunk_size": args.per_chunk, "client": client, "chunks": store}
+    if args.resume:
+        chunks = store.fingerprint["chunks"]
+        unreadable = f" ({len(store.unreadable)} unreadable)" if store.unreadable else ""
+        say(
+            f"resumed: {store.reused} of {chunks} chunks taken from {store.folder}/, {chunks - store.reused} solved{unreadable}"
+        )
     store.remove()
 
 
