@@ -20,7 +20,9 @@ that worker's previous chunk) to its arrival; its overhead (serialisation,
 transfer, scheduling) is that wall minus its compute time. Compile per
 worker: a worker's first chunk minus the median of the later chunks. Every
 mode's dataset must equal the in-process one value for value. The scaling
-model (docs/studies.md) is fitted to the workers2 run and checked against it.
+model (docs/studies.md) takes its per-worker figures from workers1 (a worker
+with the machine's cores to itself) and the tasks' overhead from workers2,
+and is checked against the workers2 wall.
 """
 
 from __future__ import annotations
@@ -187,22 +189,32 @@ def report(args, runs: dict) -> str:
 
 
 def _model_text(args, runs: dict, figures: dict) -> str:
-    if "workers2" not in runs or figures["workers2"]["chunk"] is None:
-        return "No scaling model: it needs a workers2 run with two or more chunks per worker.\n"
-    run, f = runs["workers2"], figures["workers2"]
-    fit = dict(setup_per_problem=f["setup"] / run["problems"], compile=f["compile"], round=f["chunk"] + f["overhead"])
-    predicted = model_wall(run["problems"], 2, args.per_chunk, fit)
+    """The model fitted to one worker alone (its own cores) and the tasks' overhead on two, checked on two."""
+    if "workers1" not in runs or "workers2" not in runs or figures["workers1"]["chunk"] is None:
+        return "No scaling model: it needs a workers1 run with two or more chunks and a workers2 run.\n"
+    alone, two = figures["workers1"], figures["workers2"]
+    fit = dict(
+        setup_per_problem=alone["setup"] / runs["workers1"]["problems"],
+        compile=alone["compile"],
+        round=alone["chunk"] + two["overhead"],
+    )
+    measured = runs["workers2"]["study_wall"]
+    predicted = model_wall(runs["workers2"]["problems"], 2, args.per_chunk, fit)
     lines = [
-        f"Scaling model fitted to workers2: setup {fit['setup_per_problem'] * 1e3:.1f} ms per problem "
-        f"(seeding, assembly), compile {fit['compile']:.1f} s per worker (in parallel), "
-        f"chunk {f['chunk']:.2f} s + overhead {f['overhead']:.3f} s per task of {args.per_chunk} problems.",
-        f"Check: it predicts {predicted:.1f} s for this study on 2 workers; measured {run['study_wall']:.1f} s "
-        f"({100 * (predicted / run['study_wall'] - 1):+.0f} %).",
+        f"Scaling model from workers1 (one worker, the machine's cores to itself): setup "
+        f"{fit['setup_per_problem'] * 1e3:.0f} ms per problem (seeding and assembly in the study's process), "
+        f"compile {fit['compile']:.0f} s per worker (in parallel), chunk {alone['chunk']:.2f} s per task of "
+        f"{args.per_chunk} problems; overhead {two['overhead'] * 1e3:.0f} ms per task (workers2).",
+        f"Check on 2 workers: predicted {predicted:.0f} s, measured {measured:.0f} s "
+        f"({100 * (predicted / measured - 1):+.0f} %); measured chunk {two['chunk']:.2f} s against "
+        f"{alone['chunk']:.2f} s alone, compile {two['compile']:.0f} s against {alone['compile']:.0f} s.",
     ]
     for workers in (8, 64):
         wall = model_wall(10_000, workers, args.per_chunk, fit)
+        compute = wall - fit["setup_per_problem"] * 10_000
         lines.append(
-            f"Predicted 10,000 problems on {workers} workers (chunks of {args.per_chunk}): {wall / 60:.1f} min."
+            f"Predicted 10,000 problems on {workers} workers with their own cores (chunks of {args.per_chunk}): "
+            f"{wall / 60:.1f} min, of which {compute / 60:.1f} min on the workers."
         )
     return "\n".join(lines) + "\n"
 

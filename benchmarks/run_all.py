@@ -37,6 +37,7 @@ BENCHMARKS = {
     "cli": ("benchmarks/bench_cli.py", [], False),
     "devices": ("benchmarks/bench_devices.py", [], False),
     "physics": ("benchmarks/bench_physics.py", [], False),
+    "distributed": ("benchmarks/bench_distributed.py", [], True),
 }
 QUICK_EXTRA = {"kernel": ["--chains", "64,256"], "cli": ["--repeats", "1"]}
 

@@ -97,7 +97,8 @@ def _dashboard_note(client) -> str:
 class TaskTiming(NamedTuple):
     """One chunk's task as seen from both sides (``time.time()`` seconds; compute measured inside the task).
 
-    ``compiles``: XLA compilations the chunk caused in its worker (0 once the worker holds the kernels).
+    ``compiles``: executables the chunk's jitted functions had to build in its worker, compiled or loaded
+    from an on-disk compilation cache (0 once the worker holds them in memory: its jit caches hit).
     """
 
     chunk: int
@@ -114,7 +115,10 @@ _compiles = [0]
 
 
 def _count_compilations() -> None:
-    """Count this process's XLA compilations (once per process), from JAX's compile-duration events."""
+    """Count the executables this process builds (once per process), from JAX's backend-compile events.
+
+    The event marks every jit cache miss: an XLA compilation, or a load from the on-disk cache.
+    """
     if getattr(_count_compilations, "installed", False):
         return
     import jax
