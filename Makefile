@@ -27,7 +27,7 @@ lint: $(STAMP)
 	$(VENV)/bin/lint-imports
 
 test-slow: $(STAMP)
-	$(PY) -m pytest -m slow -n $(TEST_WORKERS)
+	$(PY) -m pytest -m slow -n $(TEST_WORKERS) --dist loadgroup
 
 test-all: $(STAMP)
 	$(PY) -m pytest -n $(TEST_WORKERS)

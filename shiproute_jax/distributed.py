@@ -111,7 +111,8 @@ class TaskTiming(NamedTuple):
     received: float = 0.0
 
 
-_compiles = [0]
+_compiles = [0]  # this process's jit cache misses, once _count_compilations has run
+_listening = []
 
 
 def _count_compilations() -> None:
@@ -119,7 +120,7 @@ def _count_compilations() -> None:
 
     The event marks every jit cache miss: an XLA compilation, or a load from the on-disk cache.
     """
-    if getattr(_count_compilations, "installed", False):
+    if _listening:
         return
     import jax
 
@@ -128,7 +129,7 @@ def _count_compilations() -> None:
             _compiles[0] += 1
 
     jax.monitoring.register_event_duration_secs_listener(listener)
-    _count_compilations.installed = True
+    _listening.append(listener)
 
 
 def timed_chunk(solve, work, start: int, chunk: int):

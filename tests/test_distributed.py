@@ -266,3 +266,12 @@ def test_resume_without_out_is_refused_naming_out(tmp_path, capsys):
     code = main(["sweep", str(tmp_path / "scenario.toml"), "--alpha", "0.5", "--resume"])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "--out" in err, err
+
+
+@pytest.mark.slow  # it loads the scenario (seconds): the quick suite has no time for it
+def test_a_chunk_folder_that_cannot_be_made_is_refused_before_any_work(tmp_path, capsys):
+    scenario = write_growing_sea(tmp_path)
+    (tmp_path / "s.nc.chunks").write_text("a file where the chunks' folder would go")
+    code = main(["sweep", str(scenario), "--alpha", "0.5", "--per-chunk", "1", "--out", str(tmp_path / "s.nc")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "the study's chunks" in err and "s.nc.chunks" in err, err

@@ -61,9 +61,11 @@ def study_options(args, problem, axes: dict, say):
     if not _kept(args):
         yield {}
         return
+    from ..io.outputs import check_writable
     from ..io.study_chunks import ChunkStore, chunk_folder
 
     store = ChunkStore(chunk_folder(args.out), study_fingerprint(args, problem, axes), resume=args.resume)
+    check_writable(store.folder / "chunk-00000.json", "the study's chunks")  # before any work, as --out is
     store.check_kept()
     with _client(args, say) as client:
         yield {"chunk_size": args.per_chunk, "client": client, "chunks": store}
