@@ -275,3 +275,20 @@ def test_a_chunk_folder_that_cannot_be_made_is_refused_before_any_work(tmp_path,
     code = main(["sweep", str(scenario), "--alpha", "0.5", "--per-chunk", "1", "--out", str(tmp_path / "s.nc")])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "the study's chunks" in err and "s.nc.chunks" in err, err
+
+
+def test_without_dask_the_cluster_flags_name_the_extra_to_install(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if it were not installed: importing it fails
+    for flag, value in (("--workers", "2"), ("--scheduler", "tcp://127.0.0.1:8786")):
+        code = main(["sweep", str(tmp_path / "s.toml"), "--alpha", "0.5", flag, value, "--out", str(tmp_path / "s.nc")])
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1, err
+        assert f"{flag}: Dask's distributed scheduler is not installed; pip install '.[distributed]'" in err, err
+
+
+@pytest.mark.slow  # a fresh interpreter imports the package: about two seconds
+def test_the_plain_package_and_command_line_do_not_import_dask():
+    script = "import sys, shiproute_jax, shiproute_jax.cli, shiproute_jax.studies; print(sorted(m for m in sys.modules"
+    script += " if m.split('.')[0] in ('dask', 'distributed')))"
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0 and done.stdout.strip() == "[]", (done.stdout, done.stderr)
