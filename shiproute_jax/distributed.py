@@ -215,15 +215,15 @@ class StudyBar:
             )
             self._describe()
 
-    def _describe(self) -> None:
+    def _describe(self, refresh: bool = True) -> None:
         workers = "this process" if self.client is None else f"{len(self.client.nthreads())} workers"
-        self.bar.set_postfix_str(f"chunks {len(self.done)}/{len(self.problems)}, {workers}")
+        self.bar.set_postfix_str(f"chunks {len(self.done)}/{len(self.problems)}, {workers}", refresh=refresh)
 
     def update(self, index: int) -> None:
         self.done.add(index)
         if self.bar is not None:
+            self._describe(refresh=False)  # problems and chunks change in one redraw
             self.bar.update(self.problems[index])
-            self._describe()
 
     def close(self) -> None:
         if self.bar is not None:

@@ -292,3 +292,16 @@ def test_the_plain_package_and_command_line_do_not_import_dask():
     script += " if m.split('.')[0] in ('dask', 'distributed')))"
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0 and done.stdout.strip() == "[]", (done.stdout, done.stderr)
+
+
+def test_one_bar_counts_the_studys_problems_and_chunks(capsys):
+    from shiproute_jax.distributed import StudyBar
+
+    bar = StudyBar([2, 2, 1], {0: None}, True, None)  # chunk 0 kept from an earlier run
+    for index in (2, 1):
+        time.sleep(0.15)  # past the bar's shortest redraw interval
+        bar.update(index)
+    bar.close()
+    err = capsys.readouterr().err
+    assert "2/5" in err and "3/5" in err and "5/5" in err, err  # problems
+    assert "chunks 1/3, this process" in err and "chunks 2/3" in err and "chunks 3/3" in err, err
