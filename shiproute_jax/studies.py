@@ -135,7 +135,9 @@ def run_study(
     chunks, one task each (docs/studies.md). ``chunks``: a
     :class:`~shiproute_jax.io.study_chunks.ChunkStore` that keeps each
     finished chunk and hands back those of an earlier run. The study is the
-    same, value for value, for the same chunk size with or without a client.
+    same, value for value, for the same chunk size with or without a client
+    (with any of the three, ``compaction="auto"`` means "never":
+    :meth:`ChunkLayout.compaction`).
     """
     axes = StudyAxes(
         alphas=None if alphas is None else check_axis("alpha", [float(a) for a in alphas]),
@@ -147,7 +149,7 @@ def run_study(
     )
     problem = _checked(problem, axes)
     layout = ChunkLayout(memory_limit, chunk_size, client, chunks)
-    return _study(problem, axes, seed, progress, layout, (budgets, compaction), finish)
+    return _study(problem, axes, seed, progress, layout, (budgets, layout.compaction(compaction)), finish)
 
 
 def _checked(problem: Problem, axes: StudyAxes) -> Problem:
@@ -199,6 +201,17 @@ class ChunkLayout:
                 raise ShiprouteError(f"study: chunk size {asked} must be at least 1")
             size = min(size, int(asked))
         return size
+
+    def compaction(self, asked: str) -> str:
+        """``asked``, except that a study in chunks does not compact by the clock.
+
+        "auto" drops converged lanes only when the rounds it saves, timed as
+        they run, outweigh a compilation, so the batch shapes (and the last
+        bits of the results) would depend on the machine's speed and load; a
+        study whose chunks run anywhere keeps its lanes ("never"), so that
+        every layout gives the same answer. "always" is deterministic and kept.
+        """
+        return "never" if asked == "auto" and not self.plain else asked
 
     @property
     def plain(self) -> bool:

@@ -305,3 +305,13 @@ def test_one_bar_counts_the_studys_problems_and_chunks(capsys):
     err = capsys.readouterr().err
     assert "2/5" in err and "3/5" in err and "5/5" in err, err  # problems
     assert "chunks 1/3, this process" in err and "chunks 2/3" in err and "chunks 3/3" in err, err
+
+
+def test_a_study_in_chunks_does_not_compact_its_lanes_by_the_clock():
+    from shiproute_jax.studies import ChunkLayout
+
+    # "auto" times the rounds to decide: the batch shapes would depend on the machine's speed and load.
+    assert ChunkLayout().compaction("auto") == "auto"  # the study as it always ran
+    for layout in (ChunkLayout(chunk_size=2), ChunkLayout(client=object()), ChunkLayout(store=object())):
+        assert layout.compaction("auto") == "never"
+        assert [layout.compaction(mode) for mode in ("always", "never")] == ["always", "never"]
