@@ -12,7 +12,7 @@ TEST_WORKERS ?= 2
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[dev,bench,gshhs]'
+	$(PY) -m pip install -q -e '.[dev,bench,gshhs,distributed]'
 	touch $(STAMP)
 
 demo: $(STAMP)
@@ -27,7 +27,7 @@ lint: $(STAMP)
 	$(VENV)/bin/lint-imports
 
 test-slow: $(STAMP)
-	$(PY) -m pytest -m "slow and not timed" -n $(TEST_WORKERS)
+	$(PY) -m pytest -m "slow and not timed" -n $(TEST_WORKERS) --dist loadgroup
 
 # Tests that check a wall time (a cold quick start within a minute, the first line within 2 s):
 # one at a time, with nothing else running, so that the time measured is the command's own.
