@@ -75,6 +75,9 @@ class OptimiserConfig:
         "(solve finishes against the exact coast instead)",
     )
     polish_steps: int = _integer(60, "L-BFGS iterations of the polish", 0, ROUNDS_CAP)
+    finish_candidates: int = _integer(
+        4, "best routes of a solve polished against the exact coast (and their speeds) in the finish", 1, 64
+    )
     move: str = _one_of(
         "sweep", '"sweep": red-black shifts of every waypoint (fast); "single": the paper\'s one-waypoint move', MOVES
     )
@@ -162,6 +165,7 @@ BUDGET_SETTINGS = (
     "refine_rounds",
     "patience",
     "polish_steps",
+    "finish_candidates",
     "corridors",
     "bypass_families",
 )
@@ -177,7 +181,14 @@ def _budget(**values) -> dict:
 # "thorough" runs three times its rounds (patience scaled alike, so that they are not cut short).
 BUDGETS = {
     "quick": _budget(
-        rounds=4, steps_per_round=20, refine_rounds=4, patience=3, polish_steps=30, corridors=2, bypass_families=1
+        rounds=4,
+        steps_per_round=20,
+        refine_rounds=4,
+        patience=3,
+        polish_steps=30,
+        finish_candidates=2,
+        corridors=2,
+        bypass_families=1,
     ),
     "default": _budget(),
     "thorough": _budget(rounds=36, refine_rounds=8, patience=15, polish_steps=120),

@@ -118,7 +118,7 @@ def finish_seeds(problem: Problem, seeds, initial, annealed_routes, annealed_spe
             }
         )
         pool += [annealed, unannealed]
-    pool = tighten_best(problem, pool, count=FINISH_CANDIDATES + 1)
+    pool = tighten_best(problem, pool, count=problem.optimiser.finish_candidates)
     chosen = [min(pool[2 * i : 2 * i + 2], key=preference) for i in range(len(seeds))]
     for row, cost in zip(rows, chosen):
         row.update(S=cost.S, feasible=cost.feasible)
