@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import math
 import pathlib
-import types
 
 from ..errors import ShiprouteError
-from .evaluate import evaluation_payload, priced_route, read_route
+from ..io.route_files import read_route_file
+from .evaluate import evaluation_payload, priced_route
 from .leg_table import aligned
 from .outputs import PendingOutputs, check_output_paths, scenario_files, stage_plot
 from .solve import load_problem_from
@@ -51,7 +51,7 @@ def compare_rows(args, problem) -> tuple[list[dict], dict]:
     """One row per route of ``args.routes`` (its cost parts, ``feasible``, ``reasons``) and the routes by label."""
     rows, routes = [], {}
     for name, path in zip(_names(args.routes), args.routes):
-        route, speeds = priced_route(types.SimpleNamespace(**{**vars(args), "route": path}), problem)
+        route, speeds = priced_route(args, problem, path)
         payload = evaluation_payload(problem, route, speeds)
         rows.append({"name": name, "file": str(path), "waypoints": int(route.shape[0]), **payload})
         routes[f"{name}: S = {payload['S']:.6g}"] = route
@@ -74,7 +74,7 @@ def cmd_compare(args) -> int:
         raise ShiprouteError("shiproute compare: give two or more routes (for one route, use shiproute evaluate)")
     _check_outputs(args)
     for path in args.routes:  # a broken route file is named before the scenario is loaded
-        read_route(types.SimpleNamespace(route=path))
+        read_route_file(path, None)
     if args.snap_ends:
         args.snap = True
     problem = load_problem_from(args)

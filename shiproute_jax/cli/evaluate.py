@@ -21,11 +21,6 @@ ROUTE_END_TOLERANCE_NM = 0.01
 SNAP_ENDS_MAX_NM = 5.0
 
 
-def read_route(args, geometry=None):
-    """The route file of ``args`` read in the problem's ``geometry`` (None: before the scenario is loaded)."""
-    return read_route_file(args.route, geometry)
-
-
 def _end_offsets(route, problem) -> list[tuple[str, int, float]]:
     """``(name, index, nm)``: how far the route's first and last points lie from the problem's start and end."""
     from ..io.validate import straight_line_nm
@@ -58,7 +53,7 @@ def check_route_ends(route, problem, path) -> None:
             )
 
 
-def snap_route_ends(args, route, problem) -> np.ndarray:
+def snap_route_ends(args, path, route, problem) -> np.ndarray:
     """``route`` with its first and last points moved onto the problem's start and end (``--snap-ends``).
 
     An end further than :data:`SNAP_ENDS_MAX_NM` from the scenario's is
@@ -69,7 +64,7 @@ def snap_route_ends(args, route, problem) -> np.ndarray:
     for name, index, off in offsets:
         if off > SNAP_ENDS_MAX_NM:
             raise ShiprouteError(
-                f"{args.route}: --snap-ends: the route's {'first' if index == 0 else 'last'} point is {off:.3f} nm "
+                f"{path}: --snap-ends: the route's {'first' if index == 0 else 'last'} point is {off:.3f} nm "
                 f"from the scenario's {name}, more than {SNAP_ENDS_MAX_NM:g} nm: not the same voyage's {name}"
             )
     for name, index, off in offsets:
@@ -79,22 +74,22 @@ def snap_route_ends(args, route, problem) -> np.ndarray:
     return route
 
 
-def priced_route(args, problem):
-    """The route of ``args`` in the problem's coordinates and its legs' speeds, ends checked (or snapped)."""
-    route, speeds = read_route(args, problem.geometry)
+def priced_route(args, problem, path):
+    """The route file ``path`` in the problem's coordinates and its legs' speeds, ends checked (or snapped)."""
+    route, speeds = read_route_file(path, problem.geometry)
     route = problem.route_on_turn(route)
     if getattr(args, "snap_ends", False):
-        route = snap_route_ends(args, route, problem)
-    check_route_ends(route, problem, args.route)
+        route = snap_route_ends(args, path, route, problem)
+    check_route_ends(route, problem, path)
     return route, speeds
 
 
 def cmd_evaluate(args) -> int:
-    read_route(args)  # a broken route file is named before the scenario is loaded
+    read_route_file(args.route, None)  # a broken route file is named before the scenario is loaded
     if args.snap_ends:
         args.snap = True
     problem = load_problem_from(args)
-    route, speeds = priced_route(args, problem)
+    route, speeds = priced_route(args, problem, args.route)
     from ..io.export import json_text
 
     payload = evaluation_payload(problem, route, speeds, legs=args.legs)
